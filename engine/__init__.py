@@ -1,0 +1,60 @@
+"""falloff.engine: focal/falloff deformation weights (US patent 5,892,691) on triangle meshes.
+
+The engine is plain numpy/scipy/trimesh (+ numba for the surface metric's front, open3d for mesh
+checks and ray casting, imported lazily). It never imports Jupyter.
+
+>>> from falloff.engine import Mesh, Deformer, Warp
+>>> mesh = Mesh.example("spot")
+>>> w = Deformer("ear", focal=[0], falloff=range(1, 400), metric="surface").weights(mesh)
+"""
+
+from __future__ import annotations
+
+from .deformer import Deformer, Evaluation
+from .distance import METRICS, distance_field
+from .errors import (
+    ControlError,
+    EmptyMeshError,
+    ExportError,
+    FalloffError,
+    MeshError,
+    MeshFileError,
+    MetricError,
+    ProjectFileError,
+    RegionError,
+    WarpError,
+)
+from .mesh import Mesh
+from .regions import Regions, resolve_regions
+from .warp import Warp
+
+__all__ = [
+    "METRICS",
+    "ControlError",
+    "Deformer",
+    "EmptyMeshError",
+    "Evaluation",
+    "ExportError",
+    "FalloffError",
+    "Mesh",
+    "MeshError",
+    "MeshFileError",
+    "MetricError",
+    "ProjectFileError",
+    "RegionError",
+    "Regions",
+    "Rig",
+    "Warp",
+    "WarpError",
+    "distance_field",
+    "resolve_regions",
+]
+
+
+def __getattr__(name: str):
+    # The Rig pulls in controls, storage and exports: load it on first use to keep import fast.
+    if name == "Rig":
+        from .rig import Rig
+
+        return Rig
+    raise AttributeError(f"module 'falloff.engine' has no attribute {name!r}")

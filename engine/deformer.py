@@ -1,0 +1,458 @@
+"""A deformer: a plain description of where one deformation acts, and its weights on a mesh.
+
+The weight of a vertex (patent FIG. 4, claims 4-6 and the weight correction)::
+
+    focal:       max_weight
+    falloff:     min_weight + (max_weight - min_weight) * warp(W),
+                 W = D_falloff / (D_focal + D_falloff)
+    unaffected:  0
+    then offsets are added, overrides replace, and the result is clamped to [0, 1].
+
+A falloff vertex that no front reaches (another mesh component with no boundary) gets 0; one
+that only the focal front reaches gets ``max_weight``; weights are never NaN.
+
+Heavy state lives on the :class:`~falloff.engine.mesh.Mesh` (graphs, trees, solver work arrays);
+a Deformer caches only its last distances, so changing the warp or limits re-runs only the
+cheap part and a region edit re-runs fronts that stop once the falloff region is covered.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .distance import check_metric, distances_at
+from .errors import ControlError, RegionError
+from .regions import Regions, as_indices, resolve_regions
+from .warp import Warp
+
+if TYPE_CHECKING:
+    from .mesh import Mesh
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything behind one deformer's weights on one mesh, for display and teaching.
+
+    Attributes
+    ----------
+    d_focal, d_falloff : (n,) float64
+        Distances to the focal and falloff boundaries on falloff vertices (+inf if unreachable);
+        0 / NaN on focal vertices and NaN / 0 on unaffected ones, where they are not needed.
+    raw : (n,) float64
+        W = D_falloff / (D_focal + D_falloff) before the warp: 1 on focal, 0 on unaffected.
+    warped : (n,) float64
+        warp(W).
+    weights : (n,) float64
+        Final weights after limits and corrections.
+    regions : Regions
+    """
+
+    d_focal: np.ndarray
+    d_falloff: np.ndarray
+    raw: np.ndarray
+    warped: np.ndarray
+    weights: np.ndarray
+    regions: Regions
+
+
+def _pairs(value: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """(indices, values) from a mapping, a pair of sequences, or None."""
+    if value is None:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    if isinstance(value, dict):
+        idx, vals = list(value.keys()), list(value.values())
+    else:
+        try:
+            idx, vals = value
+        except (TypeError, ValueError):
+            raise RegionError(f"{what} must be a dict {{vertex: value}} or a pair (indices, values)") from None
+    i = np.asarray(idx).ravel()
+    v = np.asarray(vals, dtype=np.float64).ravel()
+    if v.size == 1 and i.size > 1:
+        v = np.full(i.size, float(v[0]))
+    if i.size != v.size:
+        raise RegionError(f"{what}: {i.size} indices but {v.size} values")
+    if i.size and not np.issubdtype(i.dtype, np.integer):
+        raise RegionError(f"{what} indices must be integers")
+    if not np.isfinite(v).all():
+        raise RegionError(f"{what} values must be finite numbers")
+    if i.size and i.min() < 0:
+        raise RegionError(f"{what} index {int(i.min())} is negative")
+    i = i.astype(np.int64)
+    # Keep the last value given for a repeated index.
+    _, last = np.unique(i[::-1], return_index=True)
+    keep = np.sort(len(i) - 1 - last)
+    order = np.argsort(i[keep], kind="stable")
+    return i[keep][order], v[keep][order]
+
+
+class Deformer:
+    """Where one deformation acts: focal and falloff regions, metric, warp, limits, corrections.
+
+    Parameters
+    ----------
+    name : str
+        Display name (also the glTF joint name).
+    focal, falloff : indices, bool mask or None
+        Painted regions. Either may be empty: the missing region is inferred (see
+        :mod:`falloff.engine.regions`). Overlap: focal wins.
+    metric : {"surface", "edges", "space"}
+        Across surface (geodesic), along edges, or through space.
+    warp : Warp, optional
+        Reshapes W; default :meth:`Warp.cubic` (smooth at both ends).
+    max_weight, min_weight : float
+        Weight of the focal region and of the falloff boundary (claims 5 and 6), 0 <= min <= max <= 1.
+    offsets, overrides : dict or (indices, values), optional
+        Weight corrections: added after the warp, or replacing the computed weight.
+    control : object, optional
+        The deformation control (see :mod:`falloff.engine.controls`); its ``position`` is used
+        when neither a focal nor an unaffected region exists.
+    position : (3,) array_like, optional
+        Explicit control position for that case (wins over ``control.position``).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        focal: Any = None,
+        falloff: Any = None,
+        metric: str = "surface",
+        warp: Warp | None = None,
+        max_weight: float = 1.0,
+        min_weight: float = 0.0,
+        offsets: Any = None,
+        overrides: Any = None,
+        control: Any = None,
+        position: Any = None,
+    ) -> None:
+        self.revision = 0
+        self._cache: dict[str, Any] = {}
+        self.name = name
+        self._focal = self._selection(focal, "focal")
+        self._falloff = self._selection(falloff, "falloff")
+        self.metric = metric
+        self.warp = Warp.cubic() if warp is None else warp
+        self._max = 1.0
+        self._min = 0.0
+        self.set_limits(max_weight, min_weight)
+        self._offsets = _pairs(offsets, "offsets")
+        self._overrides = _pairs(overrides, "overrides")
+        if self._overrides[1].size and ((self._overrides[1] < 0) | (self._overrides[1] > 1)).any():
+            raise RegionError("override values must lie in [0, 1]")
+        self.control = control
+        self.position = position
+
+    # ------------------------------------------------------------------ inputs
+    @staticmethod
+    def _selection(sel: Any, what: str) -> np.ndarray | tuple[str, np.ndarray]:
+        """Indices (mesh-independent) or, for a bool mask, the mask kept to check its length later."""
+        if sel is None:
+            return np.zeros(0, dtype=np.int64)
+        arr = np.asarray(sel if not isinstance(sel, range | set | frozenset) else sorted(sel))
+        if arr.dtype == bool:
+            if arr.ndim != 1:
+                raise RegionError(f"{what} mask must be one-dimensional")
+            return as_indices(arr, len(arr), what), len(arr)  # type: ignore[return-value]
+        if arr.size == 0:
+            return np.zeros(0, dtype=np.int64)
+        # Checked against the mesh at evaluation; here only that they are non-negative integers.
+        if np.issubdtype(arr.dtype, np.number) and arr.min() < 0:
+            raise RegionError(f"{what} index {int(arr.min())} is negative; vertex indices start at 0")
+        upper = int(arr.max()) + 1 if np.issubdtype(arr.dtype, np.number) and np.isfinite(arr).all() else 0
+        return as_indices(arr, upper, what)
+
+    def _touch(self) -> None:
+        self.revision += 1
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        if key == "metric":
+            value = check_metric(value)
+        elif key == "warp":
+            if not isinstance(value, Warp):
+                raise TypeError("warp must be a falloff.engine.Warp (e.g. Warp.cubic())")
+        elif key == "name":
+            if not isinstance(value, str) or not value.strip():
+                raise ValueError("a deformer needs a non-empty name")
+        elif key == "position" and value is not None:
+            p = np.asarray(value, dtype=np.float64).ravel()
+            if p.shape != (3,) or not np.isfinite(p).all():
+                raise ControlError("position must be three finite numbers (x, y, z)")
+            value = p
+        object.__setattr__(self, key, value)
+        if key in ("metric", "warp", "position", "control", "name") and "revision" in self.__dict__:
+            self._touch()
+
+    @property
+    def focal(self) -> np.ndarray:
+        """Sorted unique int64 indices of the painted focal region."""
+        return self._indices(self._focal)
+
+    @focal.setter
+    def focal(self, sel: Any) -> None:
+        self._focal = self._selection(sel, "focal")
+        self._touch()
+
+    @property
+    def falloff(self) -> np.ndarray:
+        """Sorted unique int64 indices of the painted falloff region."""
+        return self._indices(self._falloff)
+
+    @falloff.setter
+    def falloff(self, sel: Any) -> None:
+        self._falloff = self._selection(sel, "falloff")
+        self._touch()
+
+    @staticmethod
+    def _indices(sel: Any) -> np.ndarray:
+        return sel[0] if isinstance(sel, tuple) else sel
+
+    @property
+    def max_weight(self) -> float:
+        return self._max
+
+    @max_weight.setter
+    def max_weight(self, value: float) -> None:
+        self.set_limits(value, self._min)
+
+    @property
+    def min_weight(self) -> float:
+        return self._min
+
+    @min_weight.setter
+    def min_weight(self, value: float) -> None:
+        self.set_limits(self._max, value)
+
+    def set_limits(self, max_weight: float, min_weight: float) -> None:
+        """Set both weight limits at once (claims 5 and 6): 0 <= min_weight <= max_weight <= 1."""
+        hi, lo = float(max_weight), float(min_weight)
+        if not (np.isfinite(hi) and np.isfinite(lo)) or not 0.0 <= lo <= hi <= 1.0:
+            raise RegionError(
+                f"weight limits need 0 <= min_weight <= max_weight <= 1, got min {lo}, max {hi}"
+            )
+        self._max, self._min = hi, lo
+        self._touch()
+
+    @property
+    def offsets(self) -> tuple[np.ndarray, np.ndarray]:
+        """(indices, values) added to the computed weights."""
+        return self._offsets
+
+    @property
+    def overrides(self) -> tuple[np.ndarray, np.ndarray]:
+        """(indices, values) that replace the computed weights."""
+        return self._overrides
+
+    def set_offsets(self, indices: Any, values: Any) -> None:
+        """Add ``values`` to the weights of ``indices`` (merged with earlier offsets)."""
+        new = _pairs((indices, values), "offsets")
+        self._offsets = _pairs(self._merge(self._offsets, new), "offsets")
+        self._touch()
+
+    def set_overrides(self, indices: Any, values: Any) -> None:
+        """Fix the weights of ``indices`` to ``values`` in [0, 1] (merged with earlier overrides)."""
+        new = _pairs((indices, values), "overrides")
+        if ((new[1] < 0) | (new[1] > 1)).any():
+            raise RegionError("override values must lie in [0, 1]")
+        self._overrides = _pairs(self._merge(self._overrides, new), "overrides")
+        self._touch()
+
+    @staticmethod
+    def _merge(old: tuple[np.ndarray, np.ndarray], new: tuple[np.ndarray, np.ndarray]):
+        return np.r_[old[0], new[0]], np.r_[old[1], new[1]]
+
+    def clear_offsets(self, indices: Any = None) -> None:
+        """Remove offsets (all, or those of ``indices``)."""
+        self._offsets = self._without(self._offsets, indices)
+        self._touch()
+
+    def clear_overrides(self, indices: Any = None) -> None:
+        """Remove overrides (all, or those of ``indices``)."""
+        self._overrides = self._without(self._overrides, indices)
+        self._touch()
+
+    @staticmethod
+    def _without(pairs: tuple[np.ndarray, np.ndarray], indices: Any) -> tuple[np.ndarray, np.ndarray]:
+        if indices is None:
+            return np.zeros(0, dtype=np.int64), np.zeros(0)
+        keep = ~np.isin(pairs[0], np.asarray(indices, dtype=np.int64))
+        return pairs[0][keep], pairs[1][keep]
+
+    @property
+    def control_position(self) -> np.ndarray | None:
+        """The position used when neither focal nor unaffected region exists, or None."""
+        if self.position is not None:
+            return self.position
+        pos = getattr(self.control, "position", None)
+        return None if pos is None else np.asarray(pos, dtype=np.float64).reshape(3)
+
+    # ------------------------------------------------------------------ evaluation
+    def _check_against(self, mesh: Mesh) -> None:
+        n = mesh.n_vertices
+        for what, sel in (("focal", self._focal), ("falloff", self._falloff)):
+            if isinstance(sel, tuple):
+                if sel[1] != n:
+                    raise RegionError(
+                        f"{self.name}: {what} mask has {sel[1]} entries but {mesh.name} has {n} vertices"
+                    )
+            elif len(sel) and sel[-1] >= n:
+                raise RegionError(
+                    f"{self.name}: {what} index {int(sel[-1])} is out of range: {mesh.name} has vertices 0..{n - 1}"
+                )
+        for what, (idx, _) in (("offsets", self._offsets), ("overrides", self._overrides)):
+            if len(idx) and idx[-1] >= n:
+                raise RegionError(f"{self.name}: {what} index {int(idx[-1])} is out of range (0..{n - 1})")
+
+    def _distances(self, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray]:
+        """Regions and (D_focal, D_falloff) on the falloff vertices, cached per mesh and regions."""
+        key = (
+            mesh.uid,
+            self.metric,
+            self.focal.tobytes(),
+            self.falloff.tobytes(),
+            None if self.control_position is None else self.control_position.tobytes(),
+        )
+        if self._cache.get("key") == key:
+            return self._cache["regions"], self._cache["d_focal"], self._cache["d_falloff"]
+        self._check_against(mesh)
+        regions = resolve_regions(mesh, self.focal, self.falloff, metric=self.metric, position=self.control_position)
+        fo = np.flatnonzero(regions.falloff)
+        d_fc = distances_at(mesh, np.flatnonzero(regions.focal_boundary), fo, self.metric)
+        d_fo = distances_at(mesh, np.flatnonzero(regions.falloff_boundary), fo, self.metric)
+        self._cache = {"key": key, "regions": regions, "d_focal": d_fc, "d_falloff": d_fo}
+        return regions, d_fc, d_fo
+
+    def evaluate(self, mesh: Mesh) -> Evaluation:
+        """All intermediate quantities of :meth:`weights` (distances, raw and warped W).
+
+        Parameters
+        ----------
+        mesh : Mesh
+
+        Returns
+        -------
+        Evaluation
+        """
+        regions, d_fc, d_fo = self._distances(mesh)
+        n = mesh.n_vertices
+        fo = np.flatnonzero(regions.falloff)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = d_fo / (d_fc + d_fo)
+        # Limits of the ratio where a front is missing: reached by the focal front only -> 1,
+        # by neither -> 0; on the focal boundary stand-in -> 1. Never NaN.
+        w = np.where(np.isinf(d_fo) & np.isfinite(d_fc), 1.0, w)
+        w = np.where(np.isinf(d_fc) & np.isinf(d_fo), 0.0, w)
+        w = np.where(d_fc == 0.0, 1.0, w)
+        w = np.where(np.isnan(w), 0.0, w)
+        raw = np.zeros(n)
+        raw[regions.focal] = 1.0
+        raw[fo] = w
+        warped = np.asarray(self.warp(raw), dtype=np.float64)
+        out = np.zeros(n)
+        out[regions.focal] = self._max
+        out[fo] = self._min + (self._max - self._min) * warped[fo]
+        i, v = self._offsets
+        if len(i):
+            out[i] += v
+        i, v = self._overrides
+        if len(i):
+            out[i] = v
+        np.clip(out, 0.0, 1.0, out=out)
+        d_focal = np.full(n, np.nan)
+        d_falloff = np.full(n, np.nan)
+        d_focal[regions.focal] = 0.0
+        d_falloff[regions.unaffected] = 0.0
+        d_focal[fo] = d_fc
+        d_falloff[fo] = d_fo
+        return Evaluation(d_focal, d_falloff, raw, warped, out, regions)
+
+    def weights(self, mesh: Mesh) -> np.ndarray:
+        """Deformation weights of every vertex.
+
+        Parameters
+        ----------
+        mesh : Mesh
+
+        Returns
+        -------
+        (n,) float64
+            In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
+        """
+        return self.evaluate(mesh).weights
+
+    # ------------------------------------------------------------------ identity and saving
+    def fingerprint(self) -> str:
+        """A content hash of everything that affects the weights (for caches and resumable bakes)."""
+        h = hashlib.sha256()
+        for arr in (self.focal, self.falloff, *self._offsets, *self._overrides):
+            h.update(np.ascontiguousarray(arr).tobytes())
+            h.update(b"|")
+        extra = {
+            "metric": self.metric,
+            "warp": self.warp.to_dict(),
+            "limits": [self._max, self._min],
+            "position": None if self.control_position is None else self.control_position.tolist(),
+        }
+        h.update(json.dumps(extra, sort_keys=True).encode())
+        return h.hexdigest()
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able description (regions as index lists)."""
+        d: dict[str, Any] = {
+            "name": self.name,
+            "focal": self.focal.tolist(),
+            "falloff": self.falloff.tolist(),
+            "metric": self.metric,
+            "warp": self.warp.to_dict(),
+            "max_weight": self._max,
+            "min_weight": self._min,
+            "offsets": [self._offsets[0].tolist(), self._offsets[1].tolist()],
+            "overrides": [self._overrides[0].tolist(), self._overrides[1].tolist()],
+            "position": None if self.position is None else self.position.tolist(),
+        }
+        if self.control is not None and hasattr(self.control, "to_dict"):
+            d["control"] = self.control.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Any) -> Deformer:
+        """Rebuild a deformer from :meth:`to_dict` output (validated; raises FalloffError subclasses)."""
+        if not isinstance(d, dict) or not isinstance(d.get("name"), str):
+            raise RegionError("a saved deformer must be a dict with a 'name' string")
+        control = None
+        if d.get("control") is not None:
+            from .controls import control_from_dict
+
+            control = control_from_dict(d["control"])
+        return cls(
+            d["name"],
+            focal=d.get("focal") or None,
+            falloff=d.get("falloff") or None,
+            metric=d.get("metric", "surface"),
+            warp=Warp.from_dict(d["warp"]) if d.get("warp") is not None else None,
+            max_weight=d.get("max_weight", 1.0),
+            min_weight=d.get("min_weight", 0.0),
+            offsets=tuple(d["offsets"]) if d.get("offsets") else None,
+            overrides=tuple(d["overrides"]) if d.get("overrides") else None,
+            control=control,
+            position=d.get("position"),
+        )
+
+    def copy(self, name: str | None = None) -> Deformer:
+        """An independent copy (the control object is shared unless it has ``copy()``)."""
+        new = Deformer.from_dict({**self.to_dict(), "control": None})
+        ctl = self.control
+        new.control = ctl.copy() if hasattr(ctl, "copy") else ctl
+        if name is not None:
+            new.name = name
+        return new
+
+    def __repr__(self) -> str:
+        return (
+            f"Deformer({self.name!r}, focal={len(self.focal)} vertices, falloff={len(self.falloff)} vertices, "
+            f"metric={self.metric!r}, warp={self.warp!r})"
+        )

@@ -1,0 +1,210 @@
+"""Distances from a vertex set to the vertices of a mesh, by the patent's three estimation methods.
+
+- ``"space"`` (through space): the straight-line distance to the nearest point of the source
+  set, where the source set is a boundary *polyline*: its vertices and the mesh edges that join
+  two of them (the patent's closest point "may be a computed point between two points of the
+  model lying on the boundary"). KD-trees over vertices and segment midpoints, exact.
+- ``"edges"`` (along edges): shortest path over mesh edges (Dijkstra).
+- ``"surface"`` (across surface): geodesic distance over the faces, cutting through triangles
+  (fast marching, :mod:`falloff.engine.fmm`).
+
+All three are multi-source, give +inf where a vertex cannot be reached (another connected
+component), and can stop early: once given target vertices are settled, or past a distance limit.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .errors import MetricError, RegionError
+
+if TYPE_CHECKING:
+    from .mesh import Mesh
+
+#: The distance estimation methods, as the patent names them: through space, along edges, across surface.
+METRICS = ("space", "edges", "surface")
+
+#: Names a user may type for each metric.
+_ALIASES = {
+    "space": "space",
+    "through space": "space",
+    "spatial": "space",
+    "euclidean": "space",
+    "edges": "edges",
+    "along edges": "edges",
+    "edge": "edges",
+    "graph": "edges",
+    "surface": "surface",
+    "across surface": "surface",
+    "geodesic": "surface",
+}
+
+
+def check_metric(metric: Any, mesh: Mesh | None = None) -> str:
+    """Return the canonical metric name, or raise :class:`MetricError` naming the choices."""
+    key = metric.strip().lower() if isinstance(metric, str) else None
+    if key not in _ALIASES:
+        raise MetricError(
+            f"unknown metric {metric!r}; choose 'space' (through space), 'edges' (along edges) "
+            "or 'surface' (across surface)"
+        )
+    name = _ALIASES[key]
+    if mesh is not None and name != "space" and mesh.n_faces == 0:
+        raise MetricError(
+            f"{mesh.name} has no faces (a point cloud), so distances along edges or across the surface "
+            "do not exist; use metric='space'"
+        )
+    return name
+
+
+def as_source_indices(mesh: Mesh, sources: Any) -> np.ndarray:
+    """Sorted unique int64 vertex indices from indices or a bool mask (validated)."""
+    from .regions import as_indices
+
+    return as_indices(sources, mesh.n_vertices, "sources")
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance from points p (..., 3) to segments a-b (..., 3), broadcasting."""
+    ab = b - a
+    denom = np.einsum("...i,...i->...", ab, ab)
+    t = np.einsum("...i,...i->...", p - a, ab) / np.where(denom > 0, denom, 1.0)
+    t = np.clip(np.where(denom > 0, t, 0.0), 0.0, 1.0)
+    closest = a + t[..., None] * ab
+    return np.linalg.norm(p - closest, axis=-1)
+
+
+def space_distance(mesh: Mesh, sources: np.ndarray, points: np.ndarray, segments: bool = True) -> np.ndarray:
+    """Straight-line distance from ``points`` (k, 3) to the source vertices and, with ``segments``,
+    to the mesh edges joining two source vertices (the boundary polyline). Exact."""
+    V = mesh.vertices
+    if len(sources) == 0:
+        return np.full(len(points), np.inf)
+    best, _ = cKDTree(V[sources]).query(points)
+    if not segments or mesh.n_faces == 0:
+        return best
+    inside = np.zeros(mesh.n_vertices, dtype=bool)
+    inside[sources] = True
+    e = mesh.edges
+    seg = e[inside[e[:, 0]] & inside[e[:, 1]]]
+    if len(seg) == 0:
+        return best
+    A, B = V[seg[:, 0]], V[seg[:, 1]]
+    mid = 0.5 * (A + B)
+    half = 0.5 * float(np.linalg.norm(B - A, axis=1).max())
+    tree = cKDTree(mid)
+    k = min(16, len(seg))
+    dm, im = tree.query(points, k=k)
+    if k == 1:
+        dm, im = dm[:, None], im[:, None]
+    cand = _point_segment_distance(points[:, None, :], A[im], B[im]).min(axis=1)
+    best = np.minimum(best, cand)
+    if k < len(seg):
+        # A segment closer than `best` has its midpoint within best + half of the point: the k
+        # nearest midpoints are provably enough unless the k-th is nearer than that.
+        unsure = np.flatnonzero(dm[:, -1] < best + half)
+        for i in unsure:
+            js = tree.query_ball_point(points[i], best[i] + half)
+            if js:
+                js = np.asarray(js)
+                best[i] = min(best[i], _point_segment_distance(points[i], A[js], B[js]).min())
+    return best
+
+
+def distances_at(
+    mesh: Mesh,
+    sources: np.ndarray,
+    targets: np.ndarray,
+    metric: str,
+    *,
+    limit: float | None = None,
+) -> np.ndarray:
+    """Distances from ``sources`` to each of ``targets`` only (the weights' hot path).
+
+    For "edges" and "surface" the front stops once every target is settled, so the cost grows
+    with the region, not the mesh.
+    """
+    metric = check_metric(metric, mesh)
+    targets = np.asarray(targets, dtype=np.int64)
+    lim = np.inf if limit is None else float(limit)
+    if len(targets) == 0:
+        return np.zeros(0)
+    if len(sources) == 0:
+        return np.full(len(targets), np.inf)
+    if metric == "space":
+        d = space_distance(mesh, sources, mesh.vertices[targets])
+        d[d > lim] = np.inf
+        return d
+    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
+    with mesh.lock:
+        idx, vals = solver.sparse(sources, None, targets, lim)
+    # Map settled (index, distance) pairs onto the targets; targets never reached stay +inf.
+    order = np.argsort(idx)
+    idx, vals = idx[order], vals[order]
+    pos = np.searchsorted(idx, targets)
+    pos = np.minimum(pos, len(idx) - 1) if len(idx) else pos
+    out = np.full(len(targets), np.inf)
+    if len(idx):
+        hit = idx[pos] == targets
+        out[hit] = vals[pos[hit]]
+    return out
+
+
+def distance_field(
+    mesh: Mesh,
+    sources: Any,
+    metric: str = "surface",
+    *,
+    initial: Any = None,
+    limit: float | None = None,
+) -> np.ndarray:
+    """Distance from a vertex set to every vertex of the mesh.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    sources : (s,) int indices or (n,) bool mask
+        The source vertices (for example a focal boundary).
+    metric : {"space", "edges", "surface"}
+        Through space, along edges, or across the surface.
+    initial : (s,) float, optional
+        Start distance of each source (in the order of the sorted unique source indices), e.g. the
+        distance from a brush's picked point to the corners of the face it hit.
+    limit : float, optional
+        Stop the front past this distance; vertices beyond it get +inf.
+
+    Returns
+    -------
+    (n,) float64
+        +inf where a vertex is unreachable (another connected component) or beyond ``limit``.
+    """
+    metric = check_metric(metric, mesh)
+    src = as_source_indices(mesh, sources)
+    lim = np.inf if limit is None else float(limit)
+    d0 = None
+    if initial is not None:
+        d0 = np.asarray(initial, dtype=np.float64).ravel()
+        if d0.shape != src.shape:
+            raise RegionError(f"initial has {d0.size} values but there are {len(src)} sources")
+        if not np.isfinite(d0).all() or (d0 < 0).any():
+            raise RegionError("initial distances must be finite and non-negative")
+    if len(src) == 0:
+        return np.full(mesh.n_vertices, np.inf)
+    if metric == "space":
+        if d0 is None:
+            d = space_distance(mesh, src, mesh.vertices)
+        else:  # offsets per source: exact minimum over sources, in chunks
+            d = np.full(mesh.n_vertices, np.inf)
+            P = mesh.vertices[src]
+            for lo in range(0, mesh.n_vertices, 4096):
+                chunk = mesh.vertices[lo : lo + 4096]
+                dd = np.linalg.norm(chunk[:, None, :] - P[None, :, :], axis=2) + d0[None, :]
+                d[lo : lo + 4096] = dd.min(axis=1)
+        d[d > lim] = np.inf
+        return d
+    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
+    with mesh.lock:
+        return solver.field(src, d0, lim)

@@ -1,0 +1,48 @@
+"""Errors a user can cause, each naming the problem and the fix.
+
+Every error raised on purpose by falloff is a :class:`FalloffError`. The subclasses also derive
+from the matching built-in (``ValueError``, ``OSError``, ``IndexError``) so code written against
+generic Python errors keeps working.
+"""
+
+from __future__ import annotations
+
+
+class FalloffError(Exception):
+    """Base class of every error falloff raises on purpose."""
+
+
+class MeshError(FalloffError, ValueError):
+    """The mesh geometry cannot be used (NaN coordinates, faces out of range, wrong shapes)."""
+
+
+class EmptyMeshError(MeshError):
+    """The mesh has no vertices."""
+
+
+class MeshFileError(FalloffError, OSError):
+    """A mesh file cannot be read (missing, unknown format, not a mesh)."""
+
+
+class RegionError(FalloffError, IndexError, ValueError):
+    """A region selection is invalid (index out of range, mask of the wrong length)."""
+
+
+class MetricError(FalloffError, ValueError):
+    """An unknown distance metric, or one the mesh cannot support."""
+
+
+class WarpError(FalloffError, ValueError):
+    """A warp curve is malformed (points outside [0, 1], x not increasing)."""
+
+
+class ControlError(FalloffError, ValueError):
+    """A deformation control is malformed."""
+
+
+class ProjectFileError(FalloffError, OSError):
+    """A project file is missing, corrupt, not a falloff project, or from a newer version."""
+
+
+class ExportError(FalloffError, ValueError):
+    """An export cannot be written as asked."""

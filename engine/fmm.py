@@ -1,0 +1,419 @@
+"""Fast marching of a distance front over a triangle mesh ("across surface").
+
+The front starts at a set of source vertices (a focal or falloff boundary) and advances in order
+of distance, as the patent describes ("iteratively expand the focal boundary across the
+surface"). Each vertex takes the smaller of two updates:
+
+- the plane-wave triangle update (Kimmel & Sethian 1998): the arrival time that is linear
+  across a triangle whose other two corners are already known, with the wave crossing the
+  triangle (an upwind test); it cuts through faces, so distances follow the surface, not its
+  edges, and a straight boundary gives exact distances on flat geometry (the patent's FIG. 5C);
+- the edge update ``d_v + |uv|``, which keeps the front going where no triangle update applies.
+
+The march stops as soon as every target vertex is settled or the front passes ``limit``: the
+cost of one query grows with the area it covers, not with the mesh. A :class:`Marcher` keeps
+its work arrays between queries and resets only the entries a query touched.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+_INF = np.inf
+
+
+@njit(cache=True, inline="always")
+def _tri_update(vertices, u, p, q, dp, dq, rp, rq):
+    """Arrival time at ``u`` from the known corners ``p`` (time dp) and ``q`` (time dq).
+
+    ``rp``, ``rq`` are the corners' front radii: the distance to their virtual point source
+    (+inf for a straight front, as next to a boundary polyline). Two round fronts give a
+    point-source update: the source is unfolded into the triangle's plane, exact on flat
+    geometry. Otherwise the plane-wave update (Kimmel-Sethian), exact for straight fronts.
+    Returns (distance, radius); (inf, inf) when the wave does not cross the triangle.
+    """
+    e1x = vertices[p, 0] - vertices[u, 0]
+    e1y = vertices[p, 1] - vertices[u, 1]
+    e1z = vertices[p, 2] - vertices[u, 2]
+    e2x = vertices[q, 0] - vertices[u, 0]
+    e2y = vertices[q, 1] - vertices[u, 1]
+    e2z = vertices[q, 2] - vertices[u, 2]
+    a = e1x * e1x + e1y * e1y + e1z * e1z
+    b = e1x * e2x + e1y * e2y + e1z * e2z
+    c = e2x * e2x + e2y * e2y + e2z * e2z
+    det = a * c - b * b
+    if det <= 1e-12 * a * c:
+        return _INF, _INF
+    L2 = a + c - 2.0 * b
+    if rp < _INF and rq < _INF:
+        # The front's offset from its point source (0 for a real point source).
+        off = 0.5 * ((dp - rp) + (dq - rq))
+        r1 = dp - off
+        r2 = dq - off
+        if r1 >= 0.0 and r2 >= 0.0:
+            # Unfold: p at the origin, q on the +x axis, u above; S on the far side of pq.
+            L = np.sqrt(L2)
+            ux = (a - c + L2) / (2.0 * L)
+            uy2 = a - ux * ux
+            sx = (r1 * r1 - r2 * r2 + L2) / (2.0 * L)
+            sy2 = r1 * r1 - sx * sx
+            if uy2 > 0.0 and sy2 >= 0.0:
+                uy = np.sqrt(uy2)
+                sy = -np.sqrt(sy2)
+                xc = sx + (ux - sx) * (-sy) / (uy - sy)
+                if xc >= 0.0 and xc <= L:
+                    r = np.sqrt((ux - sx) ** 2 + (uy - sy) ** 2)
+                    return r + off, r
+    aa = L2
+    bb = (c - b) * dp + (a - b) * dq
+    cc = c * dp * dp - 2.0 * b * dp * dq + a * dq * dq - det
+    disc = bb * bb - aa * cc
+    if disc < 0.0:
+        return _INF, _INF
+    d = (bb + np.sqrt(disc)) / aa
+    t1 = dp - d
+    t2 = dq - d
+    # Upwind: the wave reaching u must come through the triangle, i.e. -grad lies in the cone of
+    # (p - u, q - u). With t = (dp - d, dq - d) that is (E^T E)^-1 t <= 0 componentwise.
+    if c * t1 - b * t2 > 1e-12 * det or a * t2 - b * t1 > 1e-12 * det:
+        return _INF, _INF
+    if rp < _INF and rq < _INF:
+        return d, 0.5 * (rp + rq) + d - 0.5 * (dp + dq)
+    return d, _INF
+
+
+@njit(cache=True)
+def _sift_up(keys, vals, i):
+    k = keys[i]
+    v = vals[i]
+    while i > 0:
+        parent = (i - 1) >> 1
+        if keys[parent] <= k:
+            break
+        keys[i] = keys[parent]
+        vals[i] = vals[parent]
+        i = parent
+    keys[i] = k
+    vals[i] = v
+
+
+@njit(cache=True)
+def _sift_down(keys, vals, size):
+    k = keys[0]
+    v = vals[0]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and keys[child + 1] < keys[child]:
+            child += 1
+        if keys[child] >= k:
+            break
+        keys[i] = keys[child]
+        vals[i] = vals[child]
+        i = child
+    keys[i] = k
+    vals[i] = v
+
+
+@njit(cache=True)
+def _march(vertices, faces, vf_ptr, vf_idx, sources, source_d, dist, rad, state, target, n_targets, limit):
+    """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
+
+    ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
+    once ``n_targets`` of them are settled (pass 0 to run to ``limit`` or to the end).
+    """
+    n = vertices.shape[0]
+    cap = max(64, 4 * len(sources) + 64)
+    keys = np.empty(cap, dtype=np.float64)
+    vals = np.empty(cap, dtype=np.int64)
+    size = 0
+    touched = np.empty(max(64, 2 * len(sources)), dtype=np.int64)
+    n_touched = 0
+    for s in range(len(sources)):
+        v = sources[s]
+        d = source_d[s]
+        if d < dist[v]:
+            if state[v] == 0:
+                if n_touched == len(touched):
+                    touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
+                touched[n_touched] = v
+                n_touched += 1
+                state[v] = 1
+            dist[v] = d
+            rad[v] = d  # a source is a point (its start distance is its radius)
+            if size == cap:
+                cap *= 2
+                keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+            keys[size] = d
+            vals[size] = v
+            _sift_up(keys, vals, size)
+            size += 1
+    # A source at distance 0 that shares a face with another such source lies on a boundary
+    # polyline: its front is straight (radius inf). Isolated sources are points.
+    for s in range(len(sources)):
+        v = sources[s]
+        if dist[v] != 0.0:
+            continue
+        for fi in range(vf_ptr[v], vf_ptr[v + 1]):
+            f = vf_idx[fi]
+            for k in range(3):
+                o = faces[f, k]
+                if o != v and state[o] == 1 and dist[o] == 0.0:
+                    rad[v] = _INF
+    remaining = n_targets
+    while size > 0:
+        d = keys[0]
+        v = vals[0]
+        size -= 1
+        if size > 0:
+            keys[0] = keys[size]
+            vals[0] = vals[size]
+            _sift_down(keys, vals, size)
+        if state[v] == 2 or d > dist[v]:
+            continue  # a stale heap entry
+        if d > limit:
+            break
+        state[v] = 2
+        if target[v]:
+            remaining -= 1
+            if n_targets > 0 and remaining == 0:
+                break
+        for fi in range(vf_ptr[v], vf_ptr[v + 1]):
+            f = vf_idx[fi]
+            for k in range(3):
+                u = faces[f, k]
+                if u == v or state[u] == 2:
+                    continue
+                # w: the face's third vertex (neither u nor v)
+                w = faces[f, 0]
+                if w == u or w == v:
+                    w = faces[f, 1]
+                    if w == u or w == v:
+                        w = faces[f, 2]
+                dx = vertices[u, 0] - vertices[v, 0]
+                dy = vertices[u, 1] - vertices[v, 1]
+                dz = vertices[u, 2] - vertices[v, 2]
+                step = np.sqrt(dx * dx + dy * dy + dz * dz)
+                cand = d + step
+                crad = rad[v] + step
+                if w != u and w != v and state[w] == 2:
+                    if d == 0.0 and dist[w] == 0.0:
+                        # Both corners on the source set: a boundary segment, a straight front.
+                        t, tr = _tri_update(vertices, u, v, w, 0.0, 0.0, _INF, _INF)
+                    else:
+                        t, tr = _tri_update(vertices, u, v, w, d, dist[w], rad[v], rad[w])
+                    if t <= cand * (1.0 + 1e-12):  # on a tie the straighter front is the truer one
+                        cand = t
+                        crad = tr
+                if cand < dist[u]:
+                    if state[u] == 0:
+                        state[u] = 1
+                        if n_touched == len(touched):
+                            touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
+                        touched[n_touched] = u
+                        n_touched += 1
+                    dist[u] = cand
+                    rad[u] = crad
+                    if size == cap:
+                        cap *= 2
+                        keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                        vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                    keys[size] = cand
+                    vals[size] = u
+                    _sift_up(keys, vals, size)
+                    size += 1
+    # Trial vertices never settled are beyond the stop: they are not part of the answer.
+    out = 0
+    for i in range(n_touched):
+        v = touched[i]
+        if state[v] == 2:
+            touched[out] = v
+            out += 1
+        else:
+            dist[v] = _INF
+            state[v] = 0
+    return touched[:out], n
+
+
+class Marcher:
+    """A reusable surface-distance solver for one mesh (build once, query fast).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float64
+    faces : (m, 3) int64
+    vertex_faces : tuple of (n + 1,) and (k,) int64
+        CSR vertex-to-face incidence (``Mesh.vertex_faces``).
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray]):
+        self._v = np.ascontiguousarray(vertices, dtype=np.float64)
+        self._f = np.ascontiguousarray(faces, dtype=np.int64)
+        self._ptr, self._idx = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
+        n = len(self._v)
+        self._dist = np.full(n, np.inf)
+        self._rad = np.full(n, np.inf)
+        self._state = np.zeros(n, dtype=np.int8)
+        self._target = np.zeros(n, dtype=np.bool_)
+
+    def _run(self, src, d0, n_t, limit):
+        return _march(
+            self._v, self._f, self._ptr, self._idx, src, d0,
+            self._dist, self._rad, self._state, self._target, n_t, limit,
+        )
+
+    def sparse(
+        self,
+        sources: np.ndarray,
+        initial: np.ndarray | None = None,
+        targets: np.ndarray | None = None,
+        limit: float = np.inf,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Distances from ``sources`` to the vertices the front settled.
+
+        Parameters
+        ----------
+        sources : (s,) int64
+            Source vertex indices.
+        initial : (s,) float64, optional
+            Start distance of each source (default 0).
+        targets : (t,) int64, optional
+            Stop once all of these are settled (default: run until ``limit`` or the end).
+        limit : float
+            Stop once the front passes this distance.
+
+        Returns
+        -------
+        indices : (k,) int64
+            Settled vertices, in the order the front reached them.
+        distances : (k,) float64
+        """
+        src = np.ascontiguousarray(sources, dtype=np.int64)
+        d0 = np.zeros(len(src)) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
+        n_t = 0
+        if targets is not None and len(targets):
+            tg = np.unique(np.asarray(targets, dtype=np.int64))
+            self._target[tg] = True
+            n_t = len(tg)
+        try:
+            idx, _ = self._run(src, d0, n_t, float(limit))
+            vals = self._dist[idx].copy()
+        finally:
+            if n_t:
+                self._target[tg] = False
+        # Reset only what this query touched, so the next one starts clean in O(touched).
+        self._dist[idx] = np.inf
+        self._state[idx] = 0
+        return idx.copy(), vals
+
+    def field(self, sources: np.ndarray, initial: np.ndarray | None = None, limit: float = np.inf) -> np.ndarray:
+        """(n,) distances from ``sources`` to every vertex (+inf where unreached)."""
+        idx, vals = self.sparse(sources, initial, None, limit)
+        out = np.full(len(self._v), np.inf)
+        out[idx] = vals
+        return out
+
+
+@njit(cache=True)
+def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit):
+    """Multi-source Dijkstra over a CSR graph with the same stop rules and workspace as ``_march``."""
+    n = len(indptr) - 1
+    cap = max(64, 4 * len(sources) + 64)
+    keys = np.empty(cap, dtype=np.float64)
+    vals = np.empty(cap, dtype=np.int64)
+    size = 0
+    touched = np.empty(max(64, 2 * len(sources)), dtype=np.int64)
+    n_touched = 0
+    for s in range(len(sources)):
+        v = sources[s]
+        d = source_d[s]
+        if d < dist[v]:
+            if state[v] == 0:
+                if n_touched == len(touched):
+                    touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
+                touched[n_touched] = v
+                n_touched += 1
+                state[v] = 1
+            dist[v] = d
+            if size == cap:
+                cap *= 2
+                keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+            keys[size] = d
+            vals[size] = v
+            _sift_up(keys, vals, size)
+            size += 1
+    remaining = n_targets
+    while size > 0:
+        d = keys[0]
+        v = vals[0]
+        size -= 1
+        if size > 0:
+            keys[0] = keys[size]
+            vals[0] = vals[size]
+            _sift_down(keys, vals, size)
+        if state[v] == 2 or d > dist[v]:
+            continue
+        if d > limit:
+            break
+        state[v] = 2
+        if target[v]:
+            remaining -= 1
+            if n_targets > 0 and remaining == 0:
+                break
+        for j in range(indptr[v], indptr[v + 1]):
+            u = indices[j]
+            if state[u] == 2:
+                continue
+            cand = d + weights[j]
+            if cand < dist[u]:
+                if state[u] == 0:
+                    state[u] = 1
+                    if n_touched == len(touched):
+                        touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
+                    touched[n_touched] = u
+                    n_touched += 1
+                dist[u] = cand
+                if size == cap:
+                    cap *= 2
+                    keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                    vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                keys[size] = cand
+                vals[size] = u
+                _sift_up(keys, vals, size)
+                size += 1
+    out = 0
+    for i in range(n_touched):
+        v = touched[i]
+        if state[v] == 2:
+            touched[out] = v
+            out += 1
+        else:
+            dist[v] = _INF
+            state[v] = 0
+    return touched[:out], n
+
+
+class EdgeMarcher(Marcher):
+    """The "along edges" front: Dijkstra over the mesh's edge graph, with Marcher's stop rules."""
+
+    def __init__(self, graph):  # graph: scipy.sparse CSR of edge lengths
+        g = graph.tocsr()
+        self._indptr = np.ascontiguousarray(g.indptr, dtype=np.int64)
+        self._indices = np.ascontiguousarray(g.indices, dtype=np.int64)
+        self._weights = np.ascontiguousarray(g.data, dtype=np.float64)
+        n = g.shape[0]
+        self._v = np.zeros((n, 3))
+        self._dist = np.full(n, np.inf)
+        self._rad = np.full(n, np.inf)
+        self._state = np.zeros(n, dtype=np.int8)
+        self._target = np.zeros(n, dtype=np.bool_)
+
+    def _run(self, src, d0, n_t, limit):
+        return _dijkstra(
+            self._indptr, self._indices, self._weights, src, d0, self._dist, self._state, self._target, n_t, limit
+        )

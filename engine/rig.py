@@ -1,0 +1,1103 @@
+"""The Rig: a mesh and its deformers, blended, with display state, undo/redo and change events.
+
+DESIGN.md: "The Rig is the model; the widget is a view and a controller of it." Everything the
+widget can do goes through a Rig method, so it can be undone, redone and observed:
+
+- structure: :meth:`Rig.add`, :meth:`Rig.remove`, :meth:`Rig.rename`, :meth:`Rig.reorder`, :meth:`Rig.move`;
+- display: :meth:`Rig.set_color`, :meth:`Rig.set_hidden`, :meth:`Rig.set_locked`; the blend mode;
+- the deformers' inputs: :meth:`Rig.set_regions`, :meth:`Rig.paint_region`, :meth:`Rig.set_metric`,
+  :meth:`Rig.set_warp`, :meth:`Rig.set_limits`, :meth:`Rig.set_position`, :meth:`Rig.set_control`;
+- explicit weight edits layered on the computed weights: :meth:`Rig.set_weights`,
+  :meth:`Rig.add_weights`, :meth:`Rig.smooth_weights`, :meth:`Rig.clear_edits`. They are stored
+  as the deformer's corrections (the patent's weight correction: overrides and offsets), so they
+  are saved with it and survive region edits;
+- :meth:`Rig.transaction` groups several edits (a brush stroke) into one undo step; any change
+  made inside it, even straight on a deformer or its control, is captured.
+
+``rig.weights()`` recomputes only the deformers whose inputs changed (by their ``revision`` and
+``fingerprint()``), and keeps a few recent results per deformer so undo is instant.
+
+Hidden is display state only: a hidden deformer still weighs and deforms. Locked deformers keep
+their weights when the others are normalized, and the Rig refuses edits that would change a
+locked deformer's weights (unlock it first), as Maya and Blender do.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import os
+import warnings
+from collections import OrderedDict
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .blend import BLEND_MODES, BlendError
+from .blend import blend as blend_weights
+from .controls import Control, control_from_dict
+from .deformer import Deformer
+from .errors import FalloffError, RegionError
+from .mesh import Mesh
+from .regions import as_indices
+from .warp import Warp
+
+__all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
+
+
+class RigError(FalloffError, ValueError):
+    """A rig operation that cannot be done as asked (duplicate name, locked deformer, ...)."""
+
+
+class UnknownDeformerError(RigError, KeyError):
+    """No deformer of that name (or index) in the rig."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0]) if self.args else ""
+
+
+# Okabe & Ito's colour-blind-safe qualitative palette (minus black), reordered so neighbours
+# differ in hue and lightness; mixes of any two stay distinguishable from every third.
+PALETTE: tuple[str, ...] = (
+    "#E69F00",  # orange
+    "#56B4E9",  # sky blue
+    "#009E73",  # bluish green
+    "#CC79A7",  # reddish purple
+    "#0072B2",  # blue
+    "#D55E00",  # vermillion
+    "#F0E442",  # yellow
+    "#7F3C8D",  # purple (extension)
+)
+
+_KEEP: Any = object()
+
+
+def default_color(index: int, used: Iterable[str] = ()) -> str:
+    """The first palette colour not in ``used``; past the palette, golden-ratio hues.
+
+    Parameters
+    ----------
+    index : int
+        Position of the deformer (used once the palette is exhausted).
+    used : iterable of str
+        Colours already taken ("#rrggbb", any case).
+    """
+    taken = {c.upper() for c in used}
+    for c in PALETTE:
+        if c not in taken:
+            return c
+    k = index
+    while True:
+        h = (0.11 + 0.618033988749895 * k) % 1.0
+        light = (0.45, 0.6, 0.35)[k % 3]
+        r, g, b = colorsys.hls_to_rgb(h, light, 0.75)
+        c = "#{:02X}{:02X}{:02X}".format(*(round(v * 255) for v in (r, g, b)))
+        if c not in taken:
+            return c
+        k += 1
+
+
+def _normalize_color(color: Any) -> str:
+    """'#rrggbb' from a hex string or three floats in [0, 1]."""
+    if isinstance(color, str):
+        s = color.strip()
+        if s.startswith("#"):
+            s = s[1:]
+        if len(s) == 3:
+            s = "".join(ch * 2 for ch in s)
+        try:
+            if len(s) != 6:
+                raise ValueError
+            int(s, 16)
+        except ValueError:
+            raise RigError(
+                f"colour {color!r} is not '#rrggbb'; pass e.g. '#E69F00' or (0.9, 0.6, 0.0)"
+            ) from None
+        return "#" + s.upper()
+    try:
+        rgb = np.asarray(color, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise RigError(f"colour {color!r} is neither '#rrggbb' nor three numbers in [0, 1]") from None
+    if rgb.shape != (3,) or not np.all(np.isfinite(rgb)) or rgb.min() < 0 or rgb.max() > 1:
+        raise RigError(f"colour {color!r} must be three numbers in [0, 1] (r, g, b) or '#rrggbb'")
+    return "#{:02X}{:02X}{:02X}".format(*(round(float(v) * 255) for v in rgb))
+
+
+def hex_to_rgb(color: str) -> tuple[float, float, float]:
+    """(r, g, b) floats in [0, 1] from '#rrggbb'."""
+    s = _normalize_color(color)[1:]
+    return tuple(int(s[i : i + 2], 16) / 255.0 for i in (0, 2, 4))  # type: ignore[return-value]
+
+
+@dataclass
+class _Entry:
+    deformer: Deformer
+    color: str
+    hidden: bool = False
+    locked: bool = False
+
+    def frozen(self) -> tuple:
+        return (self.deformer, self.deformer.name, self.color, self.hidden, self.locked)
+
+
+@dataclass(frozen=True)
+class RigChange:
+    """What changed in a rig, passed to the callbacks of :meth:`Rig.observe`.
+
+    Attributes
+    ----------
+    what : frozenset of str
+        Any of ``"structure"`` (deformers added, removed, renamed, reordered), ``"display"``
+        (colour, hidden, locked), ``"weights"`` (the weight matrix may differ), ``"deform"``
+        (the deformed positions may differ).
+    names : tuple of str
+        Deformers concerned (current names; a removed deformer's last name).
+    label : str
+        The edit's label ("set_regions", a transaction's label, ...).
+    source : str
+        ``"edit"``, ``"undo"`` or ``"redo"``.
+    """
+
+    what: frozenset[str]
+    names: tuple[str, ...]
+    label: str
+    source: str = "edit"
+
+
+@dataclass
+class _Record:
+    label: str
+    struct_before: tuple
+    struct_after: tuple
+    states_before: dict[int, tuple[Deformer, dict]] = field(default_factory=dict)
+    states_after: dict[int, tuple[Deformer, dict]] = field(default_factory=dict)
+
+
+def _capture(d: Deformer) -> dict:
+    """A snapshot of everything about a deformer that an edit can change (cheap: arrays copied)."""
+    ctl = d.control
+    return {
+        "focal": d.focal.copy(),
+        "falloff": d.falloff.copy(),
+        "metric": d.metric,
+        "warp": d.warp,  # Warp is immutable
+        "limits": (d.max_weight, d.min_weight),
+        "offsets": (d.offsets[0].copy(), d.offsets[1].copy()),
+        "overrides": (d.overrides[0].copy(), d.overrides[1].copy()),
+        "position": None if d.position is None else np.array(d.position, dtype=np.float64),
+        "control_obj": ctl,
+        "control": ctl.to_dict() if ctl is not None and hasattr(ctl, "to_dict") else None,
+        "control_position": None if d.control_position is None else np.array(d.control_position, dtype=float),
+    }
+
+
+def _same_state(a: dict, b: dict) -> bool:
+    for key in ("focal", "falloff"):
+        if not np.array_equal(a[key], b[key]):
+            return False
+    for key in ("offsets", "overrides"):
+        if not (np.array_equal(a[key][0], b[key][0]) and np.array_equal(a[key][1], b[key][1])):
+            return False
+    if a["metric"] != b["metric"] or a["warp"] != b["warp"] or a["limits"] != b["limits"]:
+        return False
+    if (a["position"] is None) != (b["position"] is None):
+        return False
+    if a["position"] is not None and not np.array_equal(a["position"], b["position"]):
+        return False
+    return a["control_obj"] is b["control_obj"] and a["control"] == b["control"]
+
+
+def _restore(d: Deformer, s: dict) -> None:
+    """Put a deformer back into a captured state, in place (references to it stay valid)."""
+    d.focal = s["focal"]
+    d.falloff = s["falloff"]
+    if d.metric != s["metric"]:
+        d.metric = s["metric"]
+    if d.warp != s["warp"]:
+        d.warp = s["warp"]
+    if (d.max_weight, d.min_weight) != s["limits"]:
+        d.set_limits(*s["limits"])
+    d.clear_offsets()
+    if len(s["offsets"][0]):
+        d.set_offsets(*s["offsets"])
+    d.clear_overrides()
+    if len(s["overrides"][0]):
+        d.set_overrides(*s["overrides"])
+    d.position = s["position"]
+    obj, desc = s["control_obj"], s["control"]
+    if obj is None:
+        if d.control is not None:
+            d.control = None
+    else:
+        if desc is not None and hasattr(obj, "assign"):
+            obj.assign(control_from_dict(desc))
+        if d.control is not obj:
+            d.control = obj
+
+
+def _state_what(a: dict, b: dict) -> set[str]:
+    """Which views a change from state ``a`` to state ``b`` affects."""
+    what = {"deform"}
+    plain_a = {**a, "control_obj": None, "control": None}
+    plain_b = {**b, "control_obj": None, "control": None}
+    cpos_a, cpos_b = a["control_position"], b["control_position"]
+    if not _same_state(plain_a, plain_b) or (cpos_a is None) != (cpos_b is None):
+        what.add("weights")
+    elif cpos_a is not None and not np.array_equal(cpos_a, cpos_b):
+        what.add("weights")  # the position may stand in for missing regions
+    return what
+
+
+class Rig:
+    """A mesh, its deformers, how they blend and how they are shown.
+
+    Parameters
+    ----------
+    mesh : Mesh, trimesh.Trimesh or path
+        The mesh every deformer weighs.
+    deformers : iterable of Deformer
+        Added in order, with default colours.
+    blend : {"normalize", "anchor", "none"}
+        See :mod:`falloff.engine.blend`.
+    max_undo : int
+        Undo steps kept.
+
+    Examples
+    --------
+    >>> rig = Rig(mesh, [Deformer("brow", focal=[0], falloff=range(1, 50))])
+    >>> rig.set_regions("brow", focal=[0, 1])
+    >>> rig.undo()
+    >>> W = rig.weights()          # (n_vertices, n_deformers)
+    """
+
+    def __init__(
+        self,
+        mesh: Any,
+        deformers: Iterable[Deformer] = (),
+        blend: str = "normalize",
+        *,
+        max_undo: int = 200,
+    ) -> None:
+        self.mesh = self._as_mesh(mesh)
+        if blend not in BLEND_MODES:
+            raise BlendError(f"unknown blend mode {blend!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
+        self._blend = blend
+        self._entries: list[_Entry] = []
+        self._undo: list[_Record] = []
+        self._redo: list[_Record] = []
+        self.max_undo = int(max_undo)
+        self._observers: list[Callable[[RigChange], Any]] = []
+        self._txn: dict | None = None
+        self._history_paused = 0
+        # Weight cache: id(deformer) -> OrderedDict[fingerprint -> (n,) array]; plus last revision seen.
+        self._cache: dict[int, OrderedDict[str, np.ndarray]] = {}
+        self._seen: dict[int, tuple[int, str]] = {}
+        self.stats = {"computed": 0, "reused": 0}
+        with self._paused_history():
+            for d in deformers:
+                self.add(d)
+
+    @staticmethod
+    def _as_mesh(mesh: Any) -> Mesh:
+        if isinstance(mesh, Mesh):
+            return mesh
+        if isinstance(mesh, str | os.PathLike):
+            return Mesh.load(mesh)
+        if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
+            return Mesh.from_trimesh(mesh)
+        raise RigError(f"a Rig needs a Mesh (or a trimesh or a mesh file path), got {type(mesh).__name__}")
+
+    # ------------------------------------------------------------------ lookup
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __iter__(self) -> Iterator[Deformer]:
+        return iter([e.deformer for e in self._entries])
+
+    def __contains__(self, name: object) -> bool:
+        if isinstance(name, Deformer):
+            return any(e.deformer is name for e in self._entries)
+        return any(e.deformer.name == name for e in self._entries)
+
+    def __getitem__(self, key: str | int) -> Deformer:
+        return self._entry(key).deformer
+
+    def __repr__(self) -> str:
+        return f"Rig({self.mesh.name!r}, {len(self)} deformers {self.names}, blend={self._blend!r})"
+
+    @property
+    def names(self) -> list[str]:
+        """Deformer names, in order."""
+        return [e.deformer.name for e in self._entries]
+
+    @property
+    def deformers(self) -> tuple[Deformer, ...]:
+        """The deformers, in order."""
+        return tuple(e.deformer for e in self._entries)
+
+    def index(self, key: str | int | Deformer) -> int:
+        """Position of a deformer given by name, index or object."""
+        if isinstance(key, Deformer):
+            for i, e in enumerate(self._entries):
+                if e.deformer is key:
+                    return i
+            raise UnknownDeformerError(f"deformer {key.name!r} is not in this rig; add it with rig.add()")
+        if isinstance(key, int | np.integer) and not isinstance(key, bool):
+            k = int(key)
+            if -len(self._entries) <= k < len(self._entries):
+                return k % len(self._entries)
+            raise UnknownDeformerError(f"deformer index {k} out of range: the rig has {len(self)} deformers")
+        for i, e in enumerate(self._entries):
+            if e.deformer.name == key:
+                return i
+        raise UnknownDeformerError(
+            f"no deformer named {key!r} in the rig; it has {', '.join(map(repr, self.names)) or 'none'}"
+        )
+
+    def _entry(self, key: str | int | Deformer) -> _Entry:
+        return self._entries[self.index(key)]
+
+    # ------------------------------------------------------------------ events
+    def observe(self, callback: Callable[[RigChange], Any]) -> Callable[[], None]:
+        """Call ``callback(change)`` after every change (edits, undo, redo); returns an unsubscribe function.
+
+        A callback that raises is reported as a warning and does not stop the others.
+        """
+        if not callable(callback):
+            raise RigError("observe() needs a callable, e.g. a function taking one RigChange argument")
+        self._observers.append(callback)
+
+        def unsubscribe() -> None:
+            self.unobserve(callback)
+
+        return unsubscribe
+
+    def unobserve(self, callback: Callable[[RigChange], Any]) -> None:
+        """Stop calling ``callback`` (no error if it was not observing)."""
+        self._observers = [cb for cb in self._observers if cb is not callback]
+
+    def _emit(self, change: RigChange) -> None:
+        for cb in list(self._observers):
+            try:
+                cb(change)
+            except Exception as exc:  # a broken view must not break the model
+                warnings.warn(
+                    f"rig observer {cb!r} failed: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=3
+                )
+
+    # ------------------------------------------------------------------ history
+    def _struct(self) -> tuple:
+        return (self._blend, tuple(e.frozen() for e in self._entries))
+
+    def _set_struct(self, struct: tuple) -> None:
+        blend, entries = struct
+        self._blend = blend
+        new = []
+        for d, name, color, hidden, locked in entries:
+            if d.name != name:
+                d.name = name
+            new.append(_Entry(d, color, hidden, locked))
+        self._entries = new
+
+    @contextmanager
+    def _paused_history(self):
+        self._history_paused += 1
+        try:
+            yield
+        finally:
+            self._history_paused -= 1
+
+    @contextmanager
+    def transaction(self, label: str = "edit"):
+        """Group the edits made inside into one undo step and one change event.
+
+        Any change to the rig's deformers made inside (through the rig or straight on a deformer
+        or its control) is captured. If the block raises, every change it made is rolled back.
+
+        Examples
+        --------
+        >>> with rig.transaction("brush stroke"):
+        ...     rig.paint_region("brow", [10, 11], "focal")
+        ...     rig.paint_region("brow", [12], "focal")
+        """
+        if self._txn is not None:  # nested: part of the outer step
+            yield self
+            return
+        deformers = {id(e.deformer): e.deformer for e in self._entries}
+        txn = {
+            "label": label,
+            "struct": self._struct(),
+            "states": {k: (d, _capture(d)) for k, d in deformers.items()},
+        }
+        self._txn = txn
+        try:
+            yield self
+        except BaseException:
+            self._txn = None
+            self._rollback(txn)
+            raise
+        self._txn = None
+        self._commit(txn)
+
+    def _rollback(self, txn: dict) -> None:
+        self._set_struct(txn["struct"])
+        for d, state in txn["states"].values():
+            if not _same_state(_capture(d), state):
+                _restore(d, state)
+
+    def _commit(self, txn: dict) -> None:
+        struct_after = self._struct()
+        before: dict[int, tuple[Deformer, dict]] = {}
+        after: dict[int, tuple[Deformer, dict]] = {}
+        what: set[str] = set()
+        names: list[str] = []
+        current = {id(e.deformer): e.deformer for e in self._entries}
+        for key, (d, state) in txn["states"].items():
+            now = _capture(d)
+            if not _same_state(now, state):
+                before[key] = (d, state)
+                after[key] = (d, now)
+                what |= _state_what(state, now)
+                names.append(d.name)
+        for key, d in current.items():  # deformers added inside the transaction
+            if key not in txn["states"]:
+                names.append(d.name)
+        what |= self._struct_what(txn["struct"], struct_after, names)
+        if not what:
+            return
+        if not self._history_paused:
+            rec = _Record(txn["label"], txn["struct"], struct_after, before, after)
+            self._undo.append(rec)
+            del self._undo[: max(0, len(self._undo) - self.max_undo)]
+            self._redo.clear()
+        self._emit(RigChange(frozenset(what), tuple(dict.fromkeys(names)), txn["label"], "edit"))
+
+    @staticmethod
+    def _struct_what(a: tuple, b: tuple, names: list[str]) -> set[str]:
+        what: set[str] = set()
+        if a[0] != b[0]:
+            what |= {"weights", "deform"}
+        ea, eb = a[1], b[1]
+        if [(x[0], x[1]) for x in ea] != [(x[0], x[1]) for x in eb]:
+            what |= {"structure", "weights", "deform", "display"}
+            ids_a = {id(x[0]): x[1] for x in ea}
+            ids_b = {id(x[0]): x[1] for x in eb}
+            for k in set(ids_a) ^ set(ids_b):
+                names.append(ids_a.get(k) or ids_b[k])
+            for k in set(ids_a) & set(ids_b):
+                if ids_a[k] != ids_b[k]:
+                    names.append(ids_b[k])
+        else:
+            for x, y in zip(ea, eb, strict=True):
+                if x[2:] != y[2:]:
+                    what.add("display")
+                    names.append(y[1])
+                    if x[4] != y[4]:
+                        what |= {"weights", "deform"}
+        return what
+
+    def _apply(self, rec: _Record, undo: bool) -> None:
+        struct = rec.struct_before if undo else rec.struct_after
+        states = rec.states_before if undo else rec.states_after
+        other = rec.states_after if undo else rec.states_before
+        self._set_struct(struct)
+        what: set[str] = set()
+        names = []
+        for key, (d, state) in states.items():
+            _restore(d, state)
+            what |= _state_what(other[key][1], state)
+            names.append(d.name)
+        what |= self._struct_what(rec.struct_after if undo else rec.struct_before, struct, names)
+        self._emit(
+            RigChange(frozenset(what), tuple(dict.fromkeys(names)), rec.label, "undo" if undo else "redo")
+        )
+
+    def undo(self) -> str | None:
+        """Undo the last edit; returns its label, or None when there is nothing to undo."""
+        if self._txn is not None:
+            raise RigError(
+                "cannot undo inside a transaction; finish the `with rig.transaction()` block first"
+            )
+        if not self._undo:
+            return None
+        rec = self._undo.pop()
+        self._apply(rec, undo=True)
+        self._redo.append(rec)
+        return rec.label
+
+    def redo(self) -> str | None:
+        """Redo the last undone edit; returns its label, or None when there is nothing to redo."""
+        if self._txn is not None:
+            raise RigError(
+                "cannot redo inside a transaction; finish the `with rig.transaction()` block first"
+            )
+        if not self._redo:
+            return None
+        rec = self._redo.pop()
+        self._apply(rec, undo=False)
+        self._undo.append(rec)
+        return rec.label
+
+    @property
+    def can_undo(self) -> bool:
+        return bool(self._undo)
+
+    @property
+    def can_redo(self) -> bool:
+        return bool(self._redo)
+
+    @property
+    def history(self) -> list[str]:
+        """Labels of the undoable edits, oldest first."""
+        return [r.label for r in self._undo]
+
+    def clear_history(self) -> None:
+        """Forget every undo and redo step."""
+        self._undo.clear()
+        self._redo.clear()
+
+    # ------------------------------------------------------------------ structure
+    def add(
+        self,
+        deformer: Deformer | str,
+        *,
+        color: Any = None,
+        hidden: bool = False,
+        locked: bool = False,
+        index: int | None = None,
+        **deformer_kwargs: Any,
+    ) -> Deformer:
+        """Add a deformer (or create one: ``rig.add("brow", focal=..., falloff=...)``).
+
+        Parameters
+        ----------
+        deformer : Deformer or str
+            The deformer, or the name of a new one built from ``deformer_kwargs``.
+        color : '#rrggbb' or (r, g, b), optional
+            Display colour; the first unused palette colour when omitted.
+        hidden, locked : bool
+        index : int, optional
+            Insert position; appended when omitted.
+
+        Returns
+        -------
+        Deformer
+        """
+        if isinstance(deformer, str):
+            deformer = Deformer(deformer, **deformer_kwargs)
+        elif deformer_kwargs:
+            raise RigError("keyword arguments for a new deformer need a name, not a Deformer")
+        if not isinstance(deformer, Deformer):
+            raise RigError(f"rig.add() takes a Deformer or a name, got {type(deformer).__name__}")
+        if deformer in self:
+            raise RigError(f"deformer {deformer.name!r} is already in this rig")
+        if deformer.name in self.names:
+            raise RigError(f"the rig already has a deformer named {deformer.name!r}; pick another name")
+        c = (
+            _normalize_color(color)
+            if color is not None
+            else default_color(len(self), (e.color for e in self._entries))
+        )
+        entry = _Entry(deformer, c, bool(hidden), bool(locked))
+        with self.transaction(f"add {deformer.name}"):
+            pos = len(self._entries) if index is None else int(np.clip(index, 0, len(self._entries)))
+            self._entries.insert(pos, entry)
+        return deformer
+
+    def remove(self, key: str | int | Deformer) -> Deformer:
+        """Remove a deformer; returns it."""
+        i = self.index(key)
+        d = self._entries[i].deformer
+        with self.transaction(f"remove {d.name}"):
+            del self._entries[i]
+        return d
+
+    def rename(self, key: str | int | Deformer, new_name: str) -> None:
+        """Rename a deformer (names are unique in a rig; they name the glTF joints)."""
+        e = self._entry(key)
+        if not isinstance(new_name, str) or not new_name.strip():
+            raise RigError("a deformer needs a non-empty name")
+        if new_name == e.deformer.name:
+            return
+        if new_name in self.names:
+            raise RigError(f"the rig already has a deformer named {new_name!r}")
+        with self.transaction(f"rename {e.deformer.name} -> {new_name}"):
+            e.deformer.name = new_name
+
+    def reorder(self, names: Sequence[str | int]) -> None:
+        """Put the deformers in the given order (every deformer exactly once)."""
+        idx = [self.index(k) for k in names]
+        if sorted(idx) != list(range(len(self._entries))):
+            raise RigError(f"reorder() needs every deformer exactly once: {self.names}")
+        with self.transaction("reorder"):
+            self._entries = [self._entries[i] for i in idx]
+
+    def move(self, key: str | int | Deformer, index: int) -> None:
+        """Move one deformer to position ``index``."""
+        i = self.index(key)
+        order = list(range(len(self._entries)))
+        order.pop(i)
+        order.insert(int(np.clip(index, 0, len(self._entries) - 1)), i)
+        self.reorder(order)
+
+    # ------------------------------------------------------------------ display
+    def color(self, key: str | int | Deformer) -> str:
+        """Display colour '#RRGGBB'."""
+        return self._entry(key).color
+
+    @property
+    def colors(self) -> list[str]:
+        """Display colours, in deformer order."""
+        return [e.color for e in self._entries]
+
+    def colors_rgb(self) -> np.ndarray:
+        """Display colours as (k, 3) float64 in [0, 1]."""
+        return np.array([hex_to_rgb(e.color) for e in self._entries], dtype=np.float64).reshape(-1, 3)
+
+    def set_color(self, key: str | int | Deformer, color: Any) -> None:
+        """Set the display colour ('#rrggbb' or three floats in [0, 1])."""
+        e = self._entry(key)
+        c = _normalize_color(color)
+        with self.transaction(f"colour {e.deformer.name}"):
+            e.color = c
+
+    def is_hidden(self, key: str | int | Deformer) -> bool:
+        return self._entry(key).hidden
+
+    def is_locked(self, key: str | int | Deformer) -> bool:
+        return self._entry(key).locked
+
+    @property
+    def hidden(self) -> list[bool]:
+        return [e.hidden for e in self._entries]
+
+    @property
+    def locked(self) -> list[bool]:
+        return [e.locked for e in self._entries]
+
+    def set_hidden(self, key: str | int | Deformer, hidden: bool = True) -> None:
+        """Hide or show a deformer in views (it still weighs and deforms)."""
+        e = self._entry(key)
+        with self.transaction(f"{'hide' if hidden else 'show'} {e.deformer.name}"):
+            e.hidden = bool(hidden)
+
+    def set_locked(self, key: str | int | Deformer, locked: bool = True) -> None:
+        """Lock or unlock a deformer's weights (kept as they are when the others are normalized)."""
+        e = self._entry(key)
+        with self.transaction(f"{'lock' if locked else 'unlock'} {e.deformer.name}"):
+            e.locked = bool(locked)
+
+    @property
+    def blend(self) -> str:
+        """The blend mode: "normalize", "anchor" or "none" (settable, undoable)."""
+        return self._blend
+
+    @blend.setter
+    def blend(self, mode: str) -> None:
+        if mode not in BLEND_MODES:
+            raise BlendError(f"unknown blend mode {mode!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
+        with self.transaction(f"blend {mode}"):
+            self._blend = mode
+
+    def set_blend(self, mode: str) -> None:
+        """Same as ``rig.blend = mode``."""
+        self.blend = mode
+
+    # ------------------------------------------------------------------ deformer inputs
+    def _editable(self, key: str | int | Deformer, what: str) -> Deformer:
+        e = self._entry(key)
+        if e.locked:
+            raise RigError(
+                f"deformer {e.deformer.name!r} is locked, so its {what} cannot change; "
+                f"unlock it first (rig.set_locked({e.deformer.name!r}, False))"
+            )
+        return e.deformer
+
+    def set_regions(self, key: str | int | Deformer, focal: Any = _KEEP, falloff: Any = _KEEP) -> None:
+        """Replace a deformer's focal and/or falloff region (indices, bool mask or None)."""
+        d = self._editable(key, "regions")
+        with self.transaction(f"regions {d.name}"):
+            if focal is not _KEEP:
+                d.focal = self._check_selection(focal, "focal")
+            if falloff is not _KEEP:
+                d.falloff = self._check_selection(falloff, "falloff")
+
+    def _check_selection(self, sel: Any, what: str) -> np.ndarray:
+        return as_indices(sel, self.mesh.n_vertices, what)
+
+    def paint_region(self, key: str | int | Deformer, indices: Any, region: str) -> None:
+        """Assign vertices to ``region``: "focal", "falloff" or "unaffected" (removed from both)."""
+        if region not in ("focal", "falloff", "unaffected"):
+            raise RegionError(f"region must be 'focal', 'falloff' or 'unaffected', got {region!r}")
+        d = self._editable(key, "regions")
+        idx = self._check_selection(indices, "painted")
+        focal, fall = d.focal, d.falloff
+        if region == "focal":
+            focal, fall = np.union1d(focal, idx), np.setdiff1d(fall, idx)
+        elif region == "falloff":
+            focal, fall = np.setdiff1d(focal, idx), np.union1d(fall, idx)
+        else:
+            focal, fall = np.setdiff1d(focal, idx), np.setdiff1d(fall, idx)
+        with self.transaction(f"paint {region} {d.name}"):
+            d.focal = focal.astype(np.int64)
+            d.falloff = fall.astype(np.int64)
+
+    def set_metric(self, key: str | int | Deformer, metric: str) -> None:
+        """Set the distance metric ("space", "edges" or "surface")."""
+        d = self._editable(key, "metric")
+        with self.transaction(f"metric {d.name}"):
+            d.metric = metric
+
+    def set_warp(self, key: str | int | Deformer, warp: Warp | dict) -> None:
+        """Set the warp curve (a Warp, or its ``to_dict()``)."""
+        d = self._editable(key, "warp")
+        w = warp if isinstance(warp, Warp) else Warp.from_dict(warp)
+        with self.transaction(f"warp {d.name}"):
+            d.warp = w
+
+    def set_limits(
+        self, key: str | int | Deformer, max_weight: float | None = None, min_weight: float | None = None
+    ) -> None:
+        """Set the weight limits (claims 5 and 6); None keeps a limit as it is."""
+        d = self._editable(key, "limits")
+        hi = d.max_weight if max_weight is None else max_weight
+        lo = d.min_weight if min_weight is None else min_weight
+        with self.transaction(f"limits {d.name}"):
+            d.set_limits(hi, lo)
+
+    def set_position(self, key: str | int | Deformer, position: Any) -> None:
+        """Set the explicit control position (None: use the control's)."""
+        d = self._editable(key, "position")
+        with self.transaction(f"position {d.name}"):
+            d.position = position
+
+    def set_control(self, key: str | int | Deformer, control: Control | dict | None) -> None:
+        """Give a deformer a control (a Control, its ``to_dict()``, or None)."""
+        e = self._entry(key)
+        ctl = control_from_dict(control) if isinstance(control, dict) else control
+        if ctl is not None and not (hasattr(ctl, "deform") and hasattr(ctl, "position")):
+            raise RigError("a control needs .deform(points) and .position; use falloff.engine.controls")
+        with self.transaction(f"control {e.deformer.name}"):
+            e.deformer.control = ctl
+
+    @contextmanager
+    def edit_control(self, key: str | int | Deformer):
+        """Yield a deformer's control to change in place, as one undo step.
+
+        Examples
+        --------
+        >>> with rig.edit_control("jaw") as joint:
+        ...     joint.rotate(15, (1, 0, 0))
+        """
+        e = self._entry(key)
+        if e.deformer.control is None:
+            raise RigError(f"deformer {e.deformer.name!r} has no control; give it one with rig.set_control()")
+        with self.transaction(f"move {e.deformer.name}"):
+            yield e.deformer.control
+
+    # ------------------------------------------------------------------ explicit weight edits
+    def deformer_weights(self, key: str | int | Deformer) -> np.ndarray:
+        """One deformer's own weights (with its edits, before blending), (n,) float64."""
+        return self._weights_of(self._entry(key).deformer).copy()
+
+    def _edit_indices(self, indices: Any) -> np.ndarray:
+        return as_indices(indices, self.mesh.n_vertices, "edited vertices")
+
+    def set_weights(self, key: str | int | Deformer, indices: Any, values: Any) -> None:
+        """Fix the weights of ``indices`` to ``values`` (a number or one per index), in [0, 1]."""
+        d = self._editable(key, "weights")
+        raw = np.asarray(indices)
+        idx = self._edit_indices(indices)
+        vals = np.asarray(values, dtype=np.float64).reshape(-1)
+        if vals.size == 1:
+            vals = np.full(len(idx), float(vals[0]))
+        elif raw.dtype != bool and vals.size == raw.size:
+            # values follow the caller's index order; as_indices sorted and deduplicated them.
+            order = raw.reshape(-1).astype(np.int64)
+            _, last = np.unique(order[::-1], return_index=True)
+            pick = len(order) - 1 - last
+            vals = vals[pick]
+        elif vals.size != len(idx):
+            raise RegionError(f"set_weights: {len(idx)} vertices but {vals.size} values")
+        if not np.all(np.isfinite(vals)) or vals.min(initial=0.0) < 0 or vals.max(initial=0.0) > 1:
+            raise RegionError("set_weights: values must be finite numbers in [0, 1]")
+        with self.transaction(f"set weights {d.name}"):
+            if len(idx):
+                d.clear_offsets(idx)
+                d.set_overrides(idx, vals)
+
+    def add_weights(self, key: str | int | Deformer, indices: Any, delta: float | Any) -> None:
+        """Add ``delta`` (a number or one per index) to the weights of ``indices``.
+
+        Stored as offsets (kept when the regions change), or as a change of the override where a
+        vertex has one; the result is clamped to [0, 1] when weights are computed.
+        """
+        d = self._editable(key, "weights")
+        idx = self._edit_indices(indices)
+        dv = np.asarray(delta, dtype=np.float64).reshape(-1)
+        if dv.size == 1:
+            dv = np.full(len(idx), float(dv[0]))
+        if dv.size != len(idx):
+            raise RegionError(f"add_weights: {len(idx)} vertices but {dv.size} deltas")
+        if not np.all(np.isfinite(dv)):
+            raise RegionError("add_weights: deltas must be finite numbers")
+        if not len(idx):
+            return
+        oi, ov = d.overrides
+        fi, fv = d.offsets
+        has_ovr = np.isin(idx, oi)
+        with self.transaction(f"add weights {d.name}"):
+            if np.any(has_ovr):
+                pos = np.searchsorted(oi, idx[has_ovr])
+                d.set_overrides(idx[has_ovr], np.clip(ov[pos] + dv[has_ovr], 0.0, 1.0))
+            rest = ~has_ovr
+            if np.any(rest):
+                cur = np.zeros(int(rest.sum()))
+                have = np.isin(idx[rest], fi)
+                cur[have] = fv[np.searchsorted(fi, idx[rest][have])]
+                d.set_offsets(idx[rest], cur + dv[rest])
+
+    def smooth_weights(
+        self, key: str | int | Deformer, indices: Any, strength: float = 0.5, iterations: int = 1
+    ) -> None:
+        """Smooth the weights of a vertex set towards their neighbours' average (Laplacian smoothing).
+
+        Each iteration sets ``w[i] = (1 - strength) * w[i] + strength * mean(w[neighbours of i])``
+        for every ``i`` in the set (neighbours outside the set are read, not changed). The result
+        is stored as overrides of those vertices.
+        """
+        d = self._editable(key, "weights")
+        idx = self._edit_indices(indices)
+        s = float(strength)
+        if not 0.0 <= s <= 1.0:
+            raise RegionError(f"smooth strength must lie in [0, 1], got {strength}")
+        if int(iterations) < 1 or not len(idx):
+            return
+        w = self._weights_of(d).copy()
+        adj = self.mesh.adjacency.tocsr()
+        sub = adj[idx]
+        deg = np.asarray(sub.sum(axis=1)).reshape(-1).astype(np.float64)
+        isolated = deg == 0
+        deg[isolated] = 1.0
+        for _ in range(int(iterations)):
+            mean = (sub @ w) / deg
+            new = (1.0 - s) * w[idx] + s * mean
+            new[isolated] = w[idx][isolated]
+            w[idx] = new
+        with self.transaction(f"smooth weights {d.name}"):
+            d.clear_offsets(idx)
+            d.set_overrides(idx, np.clip(w[idx], 0.0, 1.0))
+
+    def clear_edits(self, key: str | int | Deformer, indices: Any = None) -> None:
+        """Remove explicit weight edits (all, or those of ``indices``)."""
+        d = self._editable(key, "weights")
+        idx = None if indices is None else self._edit_indices(indices)
+        with self.transaction(f"clear edits {d.name}"):
+            d.clear_offsets(idx)
+            d.clear_overrides(idx)
+
+    # ------------------------------------------------------------------ weights
+    def _weights_of(self, d: Deformer) -> np.ndarray:
+        key = id(d)
+        seen = self._seen.get(key)
+        lru = self._cache.setdefault(key, OrderedDict())
+        if seen is not None and seen[0] == d.revision and seen[1] in lru:
+            self.stats["reused"] += 1
+            lru.move_to_end(seen[1])
+            return lru[seen[1]]
+        fp = d.fingerprint()
+        self._seen[key] = (d.revision, fp)
+        if fp in lru:
+            self.stats["reused"] += 1
+            lru.move_to_end(fp)
+            return lru[fp]
+        w = np.asarray(d.weights(self.mesh), dtype=np.float64).copy()
+        w.setflags(write=False)
+        self.stats["computed"] += 1
+        lru[fp] = w
+        while len(lru) > 4:
+            lru.popitem(last=False)
+        return w
+
+    def _seed(self, d: Deformer, fingerprint: str, weights: np.ndarray) -> None:
+        """Install precomputed weights (e.g. read from a project file) for ``d`` at ``fingerprint``."""
+        w = np.array(weights, dtype=np.float64)
+        w.setflags(write=False)
+        lru = self._cache.setdefault(id(d), OrderedDict())
+        lru[fingerprint] = w
+
+    def raw_weights(self) -> np.ndarray:
+        """Each deformer's own weights (with edits), not blended: (n_vertices, n_deformers)."""
+        n = self.mesh.n_vertices
+        if not self._entries:
+            return np.zeros((n, 0))
+        self._prune_cache()
+        return np.stack([self._weights_of(e.deformer) for e in self._entries], axis=1)
+
+    def _prune_cache(self) -> None:
+        live = {id(e.deformer) for e in self._entries}
+        live |= {k for r in self._undo + self._redo for k in (*r.states_before, *r.states_after)}
+        for k in list(self._cache):
+            if k not in live:
+                del self._cache[k]
+                self._seen.pop(k, None)
+
+    def weights(self) -> np.ndarray:
+        """Blended weights, (n_vertices, n_deformers) float64 (a new array).
+
+        Only deformers whose inputs changed since the last call are recomputed.
+        """
+        return blend_weights(self.raw_weights(), self._blend, locked=np.array(self.locked, dtype=bool))
+
+    def rest_weights(self) -> np.ndarray:
+        """The weight pinning each vertex to its rest position: ``clip(1 - sum, 0, 1)``, (n,)."""
+        w = self.weights()
+        return np.clip(1.0 - w.sum(axis=1), 0.0, 1.0)
+
+    # ------------------------------------------------------------------ deformation
+    def deform(self, weights: Any = None) -> np.ndarray:
+        """Deformed vertex positions, (n_vertices, 3).
+
+        ``P + sum_i w_i * (control_i(P) - P)`` with the blended weights: in "normalize" mode (the
+        weights sum to 1 where any is non-zero) this is the weighted sum of the controls' results,
+        linear blend skinning for matrix controls; in "anchor" mode the remainder ``1 - sum w``
+        keeps the rest position. Deformers without a control do not move anything.
+
+        Parameters
+        ----------
+        weights : (n, k) array_like, optional
+            Use these weights instead of :meth:`weights`.
+        """
+        rest = self.mesh.vertices
+        w = self.weights() if weights is None else np.asarray(weights, dtype=np.float64)
+        if w.shape != (len(rest), len(self._entries)):
+            raise RigError(f"weights must have shape {(len(rest), len(self._entries))}, got {w.shape}")
+        out = np.array(rest, dtype=np.float64, copy=True)
+        for j, e in enumerate(self._entries):
+            ctl = e.deformer.control
+            if ctl is None:
+                continue
+            if hasattr(ctl, "is_identity"):
+                try:
+                    if ctl.is_identity():
+                        continue
+                except NotImplementedError:
+                    pass
+            col = w[:, j]
+            rows = np.flatnonzero(col != 0.0)
+            if not len(rows):
+                continue
+            moved = np.asarray(ctl.deform(rest[rows]), dtype=np.float64)
+            out[rows] += col[rows, None] * (moved - rest[rows])
+        return out
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
+        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.store`)."""
+        from .store import save_rig
+
+        save_rig(self, path, overwrite=overwrite)
+
+    @classmethod
+    def open(cls, path: str | os.PathLike[str]) -> Rig:
+        """Open a project file written by :meth:`save`."""
+        from .store import open_rig
+
+        return open_rig(path)
+
+    def export_gltf(self, path: str | os.PathLike[str], *, posed: bool = False) -> None:
+        """Write a skinned glTF 2.0 (.glb or .gltf): one joint per deformer, named after it.
+
+        See :func:`falloff.engine.export.write_gltf`.
+        """
+        from .export import write_gltf
+
+        write_gltf(
+            path,
+            self.mesh,
+            self.weights(),
+            self.names,
+            self._joint_pivots(),
+            self._joint_matrices() if posed else None,
+        )
+
+    def _joint_pivots(self) -> np.ndarray:
+        out = []
+        for d in self.deformers:
+            p = d.control_position
+            if p is None:
+                w = self._weights_of(d)
+                tot = float(w.sum())
+                p = (w @ self.mesh.vertices) / tot if tot > 0 else self.mesh.centroid
+            out.append(np.asarray(p, dtype=np.float64))
+        return np.array(out, dtype=np.float64).reshape(-1, 3)
+
+    def _joint_matrices(self) -> list[np.ndarray | None]:
+        return [
+            d.control.matrix if getattr(d.control, "kind", None) == "matrix" else None for d in self.deformers
+        ]
+
+    def export_weights(self, path: str | os.PathLike[str], format: str | None = None, **kwargs: Any) -> None:
+        """Write the blended weight matrix: ".npz", ".json" or Maya deformerWeights ".xml".
+
+        ``format`` ("npz", "json", "maya") overrides the file extension. Maya options:
+        ``shape`` (shape node name), ``deformer`` (skinCluster name).
+        """
+        from . import export
+
+        fmt = export.weights_format(path, format)
+        w = self.weights()
+        if fmt == "npz":
+            export.write_npz(path, w, self.names, blend=self._blend)
+        elif fmt == "json":
+            export.write_json(path, w, self.names, blend=self._blend)
+        else:
+            kwargs.setdefault("shape", f"{self.mesh.name}Shape")
+            export.write_maya(path, w, self.names, vertices=self.mesh.vertices, **kwargs)
+
+    def export_npz(self, path: str | os.PathLike[str]) -> None:
+        """Write the blended weights as .npz (see :func:`falloff.engine.export.write_npz`)."""
+        self.export_weights(path, "npz")
+
+    def export_json(self, path: str | os.PathLike[str]) -> None:
+        """Write the blended weights as JSON (see :func:`falloff.engine.export.write_json`)."""
+        self.export_weights(path, "json")
+
+    def export_maya(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
+        """Write Maya deformerWeights XML (see :func:`falloff.engine.export.write_maya`)."""
+        self.export_weights(path, "maya", **kwargs)
+
+    def import_weights(
+        self, path: str | os.PathLike[str], format: str | None = None, *, create: bool = False
+    ) -> list[str]:
+        """Read a weight matrix (npz, JSON or Maya XML) and set it as explicit weights, one undo step.
+
+        Each column whose name matches a deformer replaces that deformer's weights on every vertex
+        (as overrides). Columns naming no deformer raise :class:`RigError` unless ``create=True``,
+        which adds a deformer for each. Returns the names that were set.
+        """
+        from . import export
+
+        w, names = export.read_weights(path, format, n_vertices=self.mesh.n_vertices)
+        missing = [nm for nm in names if nm not in self.names]
+        if missing and not create:
+            raise RigError(
+                f"{os.fspath(path)} has weights for {missing}, which this rig does not have; "
+                "rename the deformers or pass create=True to add them"
+            )
+        locked = [nm for nm in names if nm in self.names and self.is_locked(nm)]
+        if locked:
+            raise RigError(f"deformers {locked} are locked; unlock them before importing weights")
+        everything = np.arange(self.mesh.n_vertices)
+        with self.transaction(f"import {os.path.basename(os.fspath(path))}"):
+            for j, nm in enumerate(names):
+                if nm not in self.names:
+                    self.add(Deformer(nm, position=self.mesh.centroid))
+                col = np.clip(w[:, j], 0.0, 1.0)
+                d = self[nm]
+                d.clear_offsets()
+                d.clear_overrides()
+                d.set_overrides(everything, col)
+        return list(names)
