@@ -1,0 +1,140 @@
+"""Vertex colors for the display modes: regions, weights, blend.
+
+Pure numpy: arrays of weights or masks in, ``(n, 3)`` float32 RGB in [0, 1] out. The palette is
+chosen to read well under the viewport's lighting (colors are multiplied by the shading).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+#: Color of vertices no deformer touches (a light clay gray).
+UNAFFECTED = (0.80, 0.80, 0.78)
+#: Region colors (the patent's display: focal in one color, falloff in another).
+FOCAL = (0.86, 0.20, 0.16)
+FALLOFF = (0.98, 0.72, 0.22)
+#: Selection preview (a stroke in progress) and the "weights" ramp ends (0 lightest, 1 darkest).
+PREVIEW = (0.20, 0.55, 0.95)
+LIGHT = (0.96, 0.96, 0.95)
+DARK = (0.08, 0.08, 0.10)
+
+#: Default deformer colors, distinct hues in the order new deformers get them.
+PALETTE = (
+    "#e6194b",
+    "#3cb44b",
+    "#4363d8",
+    "#f58231",
+    "#911eb4",
+    "#42d4f4",
+    "#f032e6",
+    "#bfef45",
+    "#9a6324",
+    "#469990",
+)
+
+
+def hex_to_rgb(color: str | Sequence[float]) -> np.ndarray:
+    """Parse ``"#rrggbb"`` / ``"#rgb"`` (or pass through an RGB triple in [0, 1])."""
+    if isinstance(color, str):
+        s = color.strip().lstrip("#")
+        if len(s) == 3:
+            s = "".join(c * 2 for c in s)
+        if len(s) != 6:
+            raise ValueError(f"expected a color like '#ff8800', got {color!r}")
+        return np.array([int(s[i : i + 2], 16) / 255.0 for i in (0, 2, 4)])
+    rgb = np.asarray(color, dtype=np.float64).reshape(3)
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def rgb_to_hex(rgb: Sequence[float]) -> str:
+    """``(r, g, b)`` in [0, 1] -> ``"#rrggbb"``."""
+    r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb)
+    return f"#{r:02x}{g:02x}{b:02x}"
+
+
+def palette_color(i: int) -> str:
+    """The i-th default deformer color."""
+    return PALETTE[i % len(PALETTE)]
+
+
+def regions_colors(
+    n: int,
+    focal: np.ndarray,
+    falloff: np.ndarray,
+    preview: np.ndarray | None = None,
+) -> np.ndarray:
+    """Focal vertices in :data:`FOCAL`, falloff in :data:`FALLOFF`, the rest :data:`UNAFFECTED`.
+
+    ``preview`` (a selection being drawn) is tinted :data:`PREVIEW` on top.
+    """
+    out = np.empty((n, 3), dtype=np.float32)
+    out[:] = UNAFFECTED
+    out[np.asarray(falloff, dtype=bool)] = FALLOFF
+    out[np.asarray(focal, dtype=bool)] = FOCAL
+    if preview is not None:
+        p = np.asarray(preview, dtype=bool)
+        out[p] = 0.35 * out[p] + 0.65 * np.asarray(PREVIEW, dtype=np.float32)
+    return out
+
+
+def weights_colors(w: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:
+    """Gray ramp: weight 0 lightest (:data:`LIGHT`), weight 1 darkest (:data:`DARK`)."""
+    w = np.clip(np.nan_to_num(np.asarray(w, dtype=np.float64), nan=0.0), 0.0, 1.0)[:, None]
+    out = ((1.0 - w) * np.asarray(LIGHT) + w * np.asarray(DARK)).astype(np.float32)
+    if preview is not None:
+        p = np.asarray(preview, dtype=bool)
+        out[p] = 0.4 * out[p] + 0.6 * np.asarray(PREVIEW, dtype=np.float32)
+    return out
+
+
+def blend_colors(
+    weights: np.ndarray,
+    colors: Sequence[str | Sequence[float]],
+    *,
+    gradations: bool = True,
+    visible: Sequence[bool] | None = None,
+    threshold: float = 1e-3,
+) -> np.ndarray:
+    """Every deformer in its own color, shaded by its weight, mixed where several overlap.
+
+    Parameters
+    ----------
+    weights : (n, k) array
+        Per-deformer weights (``rig.weights()``).
+    colors : k colors
+        Deformer colors (hex strings or RGB triples).
+    gradations : bool
+        True: each deformer's color fades into :data:`UNAFFECTED` with its weight and overlapping
+        deformers mix in proportion to their weights. False: every vertex a deformer touches
+        (weight > ``threshold``) gets its full color, overlaps get the plain average, so the
+        extent of each influence and where influences overlap read at a glance.
+    visible : k bools, optional
+        Hidden deformers (False) are left out.
+    """
+    w = np.clip(np.nan_to_num(np.asarray(weights, dtype=np.float64), nan=0.0), 0.0, 1.0)
+    if w.ndim == 1:
+        w = w[:, None]
+    n, k = w.shape
+    base = np.asarray(UNAFFECTED, dtype=np.float64)
+    out = np.empty((n, 3), dtype=np.float64)
+    out[:] = base
+    if k == 0:
+        return out.astype(np.float32)
+    rgb = np.array([hex_to_rgb(c) for c in colors], dtype=np.float64).reshape(k, 3)
+    if visible is not None:
+        w = w * np.asarray(visible, dtype=bool)[None, :]
+    if not gradations:
+        w = (w > threshold).astype(np.float64)
+        total = w.sum(axis=1)
+        touched = total > 0
+        out[touched] = (w[touched] @ rgb) / total[touched, None]
+        return out.astype(np.float32)
+    total = w.sum(axis=1)
+    # mix: the colors in proportion to their weights, then fade to the base by the total influence
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mix = np.where(total[:, None] > 0, (w @ rgb) / np.maximum(total, 1e-12)[:, None], base)
+    amount = np.clip(total, 0.0, 1.0)[:, None]
+    out = (1.0 - amount) * base + amount * mix
+    return out.astype(np.float32)

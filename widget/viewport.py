@@ -1,0 +1,250 @@
+"""The 3D viewport: a lit, vertex-colored pythreejs mesh with an orbit camera and mouse pickers.
+
+Besides the mesh, the camera carries an invisible *screen plane* that exactly covers the view;
+pickers on it report where the mouse is in normalized device coordinates (its hit ``uv``) even
+off the mesh, which is what the marquee and lasso need. Mouse-down / move / up pickers on the
+plane and on the mesh give the editor button state and surface hits (a pythreejs ``Picker`` only
+reports hits, never button state).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pythreejs as p3
+from falloff.engine import selection
+
+if TYPE_CHECKING:
+    from falloff.engine import Mesh
+
+#: The screen plane is this many times larger than the view, so every mouse position hits it.
+_PLANE_OVERSIZE = 2.0
+BACKGROUND = "#eef0f3"
+
+
+def _quat_look(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> list[float]:
+    """Quaternion (x, y, z, w) of a camera at ``eye`` looking at ``target`` (three.js lookAt)."""
+    view = selection.look_at(eye, target, up)
+    r = view[:3, :3].T  # camera -> world rotation: columns are the camera axes
+    tr = np.trace(r)
+    if tr > 0:
+        s = 0.5 / math.sqrt(tr + 1.0)
+        w, x, y, z = 0.25 / s, (r[2, 1] - r[1, 2]) * s, (r[0, 2] - r[2, 0]) * s, (r[1, 0] - r[0, 1]) * s
+    elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+        w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (r[0, 2] + r[2, 0]) / s
+    elif r[1, 1] > r[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+        w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (r[1, 2] + r[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+        w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (r[1, 2] + r[2, 1]) / s, 0.25 * s
+    return [float(x), float(y), float(z), float(w)]
+
+
+def _rotation_from_quat(q: Any) -> np.ndarray:
+    x, y, z, w = (float(c) for c in q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class Viewport:
+    """pythreejs scene, camera, controls and pickers for one mesh.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The rest mesh (positions, faces, normals).
+    width, height : int
+        Canvas size in pixels.
+    """
+
+    def __init__(self, mesh: Mesh, width: int = 660, height: int = 520) -> None:
+        self.mesh = mesh
+        self.width, self.height = int(width), int(height)
+        n = mesh.n_vertices
+        self.position_attr = p3.BufferAttribute(array=np.asarray(mesh.vertices, dtype=np.float32))
+        self.normal_attr = p3.BufferAttribute(array=np.asarray(mesh.vertex_normals, dtype=np.float32))
+        self.color_attr = p3.BufferAttribute(array=np.full((n, 3), 0.8, dtype=np.float32))
+        index = p3.BufferAttribute(array=np.asarray(mesh.faces, dtype=np.uint32).ravel())
+        self.geometry = p3.BufferGeometry(
+            attributes={
+                "position": self.position_attr,
+                "normal": self.normal_attr,
+                "color": self.color_attr,
+                "index": index,
+            }
+        )
+        self.material = p3.MeshPhongMaterial(
+            vertexColors="VertexColors",
+            side="DoubleSide",
+            shininess=18,
+            specular="#1c1c1c",
+            flatShading=False,
+        )
+        self.surface = p3.Mesh(geometry=self.geometry, material=self.material, name="surface")
+        self.wire_material = p3.MeshBasicMaterial(
+            wireframe=True, color="#1a1a1a", transparent=True, opacity=0.22, depthWrite=False
+        )
+        self.wireframe = p3.Mesh(geometry=self.geometry, material=self.wire_material, visible=False, name="wire")
+        # a translucent marker for the sphere / box primitive
+        self.marker_material = p3.MeshBasicMaterial(
+            color="#2f7de1", wireframe=True, transparent=True, opacity=0.55, depthWrite=False
+        )
+        self.marker = p3.Mesh(
+            geometry=p3.SphereBufferGeometry(radius=1.0, widthSegments=20, heightSegments=12),
+            material=self.marker_material,
+            visible=False,
+        )
+
+        scale = float(mesh.scale) if mesh.scale > 0 else 1.0
+        self.scale = scale
+        self.center = np.asarray(mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0), dtype=np.float64) / 2
+        self.fov = 35.0
+        self.near, self.far = scale * 0.01, scale * 50.0
+        self.camera = p3.PerspectiveCamera(
+            fov=self.fov,
+            aspect=self.width / self.height,
+            near=self.near,
+            far=self.far,
+        )
+        key = p3.DirectionalLight(color="white", intensity=0.55, position=[0.5, 1.0, 1.0])
+        # the screen plane: camera child, just beyond the near plane, covering the view
+        d = self.near * 2.0
+        h = 2.0 * d * math.tan(math.radians(self.fov) / 2.0) * _PLANE_OVERSIZE
+        self.plane_distance = d
+        self.screen_plane = p3.Mesh(
+            geometry=p3.PlaneBufferGeometry(width=h * self.width / self.height, height=h),
+            material=p3.MeshBasicMaterial(visible=False, side="DoubleSide"),
+            position=[0.0, 0.0, -d],
+            name="screen",
+        )
+        # marquee / lasso outline, drawn on a plane just in front of the screen plane
+        self.outline_attr = p3.BufferAttribute(array=np.zeros((2, 3), dtype=np.float32))
+        self.outline = p3.Line(
+            geometry=p3.BufferGeometry(attributes={"position": self.outline_attr}),
+            material=p3.LineBasicMaterial(color="#1565c0", linewidth=2, depthTest=False),
+            visible=False,
+        )
+        self.camera.children = [key, self.screen_plane, self.outline]
+        self.scene = p3.Scene(
+            children=[
+                self.surface,
+                self.wireframe,
+                self.marker,
+                self.camera,
+                p3.AmbientLight(color="#ffffff", intensity=0.45),
+                p3.DirectionalLight(color="#ffffff", intensity=0.25, position=[-1.0, 0.5, -1.0]),
+            ],
+            background=BACKGROUND,
+        )
+        self.orbit = p3.OrbitControls(controlling=self.camera, target=self.center.tolist())
+        self.screen_down = p3.Picker(controlling=self.screen_plane, event="mousedown")
+        self.screen_move = p3.Picker(controlling=self.screen_plane, event="mousemove")
+        self.screen_up = p3.Picker(controlling=self.screen_plane, event="mouseup")
+        self.mesh_down = p3.Picker(controlling=self.surface, event="mousedown")
+        self.mesh_move = p3.Picker(controlling=self.surface, event="mousemove")
+        self.renderer = p3.Renderer(
+            camera=self.camera,
+            scene=self.scene,
+            controls=[
+                self.orbit,
+                self.screen_down,
+                self.mesh_down,
+                self.screen_move,
+                self.mesh_move,
+                self.screen_up,
+            ],
+            width=self.width,
+            height=self.height,
+            antialias=True,
+        )
+        self.renderer.add_class("falloff-viewport")
+        self.reset_view()
+
+    # ------------------------------------------------------------------ camera
+    def reset_view(self) -> None:
+        """Frame the whole mesh, looking down -Z with +Y up."""
+        dist = 0.5 * self.scale / math.tan(math.radians(self.fov) / 2.0) * 1.05
+        eye = self.center + np.array([0.0, 0.0, dist])
+        with self.camera.hold_sync():
+            self.camera.position = eye.tolist()
+            self.camera.quaternion = _quat_look(eye, self.center, np.array([0.0, 1.0, 0.0]))
+            self.camera.up = [0.0, 1.0, 0.0]
+        self.orbit.target = self.center.tolist()
+
+    def view_projection(self) -> np.ndarray:
+        """The camera's current projection @ view matrix (from the last synced camera pose)."""
+        rot = _rotation_from_quat(self.camera.quaternion)
+        eye = np.asarray(self.camera.position, dtype=np.float64)
+        view = np.eye(4)
+        view[:3, :3] = rot.T
+        view[:3, 3] = -rot.T @ eye
+        proj = selection.perspective(self.fov, self.width / self.height, self.near, self.far)
+        return proj @ view
+
+    def uv_to_ndc(self, uv: Any) -> np.ndarray:
+        """Screen-plane hit uv -> normalized device coordinates."""
+        u, v = (float(c) for c in uv)
+        return np.array([(2.0 * u - 1.0) * _PLANE_OVERSIZE, (2.0 * v - 1.0) * _PLANE_OVERSIZE])
+
+    def ndc_to_pixels(self, ndc: Any) -> np.ndarray:
+        """NDC -> canvas pixel coordinates (x right, y down)."""
+        p = np.asarray(ndc, dtype=np.float64).reshape(-1, 2)
+        return np.c_[(p[:, 0] + 1) * 0.5 * self.width, (1 - p[:, 1]) * 0.5 * self.height]
+
+    # ------------------------------------------------------------------ drawing
+    def set_colors(self, rgb: np.ndarray) -> None:
+        """Recolor the mesh (a whole new array: in-place edits do not sync)."""
+        self.color_attr.array = np.ascontiguousarray(rgb, dtype=np.float32)
+
+    def set_positions(self, positions: np.ndarray, normals: np.ndarray) -> None:
+        """Move the vertices (deformed display) with matching normals, in one message."""
+        with self.geometry.hold_sync():
+            self.position_attr.array = np.ascontiguousarray(positions, dtype=np.float32)
+            self.normal_attr.array = np.ascontiguousarray(normals, dtype=np.float32)
+
+    def set_outline(self, ndc_points: np.ndarray | None, closed: bool = True) -> None:
+        """Draw a marquee / lasso outline given in NDC (None hides it)."""
+        if ndc_points is None or len(ndc_points) < 2:
+            self.outline.visible = False
+            return
+        pts = np.asarray(ndc_points, dtype=np.float64)
+        if closed:
+            pts = np.vstack([pts, pts[:1]])
+        d = self.plane_distance * 0.999
+        half_h = d * math.tan(math.radians(self.fov) / 2.0)
+        half_w = half_h * self.width / self.height
+        xyz = np.c_[pts[:, 0] * half_w, pts[:, 1] * half_h, np.full(len(pts), -d)]
+        self.outline_attr.array = xyz.astype(np.float32)
+        self.outline.visible = True
+
+    def show_marker(self, kind: str | None, center: Any = None, size: float = 1.0) -> None:
+        """Show the primitive marker ("sphere" or "box") at ``center`` (None hides it)."""
+        if kind is None:
+            self.marker.visible = False
+            return
+        if kind == "box":
+            geo = p3.BoxBufferGeometry(width=2.0, height=2.0, depth=2.0)
+        else:
+            geo = p3.SphereBufferGeometry(radius=1.0, widthSegments=20, heightSegments=12)
+        if type(self.marker.geometry) is not type(geo):
+            self.marker.geometry = geo
+        with self.marker.hold_sync():
+            self.marker.position = [float(c) for c in center]
+            self.marker.scale = [float(size)] * 3
+            self.marker.visible = True
+
+    def set_wireframe(self, on: bool) -> None:
+        self.wireframe.visible = bool(on)
+
+    def set_orbit(self, enabled: bool) -> None:
+        """Orbit mode (True) or paint mode (False: an orbit drag can never paint)."""
+        self.orbit.enabled = bool(enabled)
