@@ -226,6 +226,8 @@ class MatrixControl(Control):
 
     def deform(self, points: Any) -> np.ndarray:
         p = _as_points(points)
+        if self.is_identity():
+            return p.copy()
         a = self._matrix[:3, :3]
         return self.pivot + (p - self.pivot) @ a.T + self._matrix[:3, 3]
 
@@ -546,7 +548,8 @@ def closest_points_on_triangles(points: Any, triangles: Any) -> tuple[np.ndarray
         rows = np.arange(len(best))
         vb, wb = v[rows, best], w[rows, best]
         face[start : start + len(best)] = best
-        bary[start : start + len(best)] = np.stack([1.0 - vb - wb, vb, wb], axis=1)
+        b = np.clip(np.stack([1.0 - vb - wb, vb, wb], axis=1), 0.0, 1.0)
+        bary[start : start + len(best)] = b / b.sum(axis=1, keepdims=True)
     return face, bary
 
 
