@@ -101,9 +101,9 @@ def blend(weights: Any, mode: str = "normalize", *, locked: Any = None) -> np.nd
     else:  # anchor: only where the total exceeds 1
         rows = (free_sum > 0.0) & (locked_sum + free_sum > 1.0)
     if np.any(rows):
-        scale = budget[rows] / free_sum[rows]
         sub = w[rows]
-        sub[:, free] *= scale[:, None]
+        # Divide first: a tiny (subnormal) sum would overflow budget / sum.
+        sub[:, free] = sub[:, free] / free_sum[rows, None] * budget[rows, None]
         w[rows] = sub
     return w
 

@@ -8,9 +8,6 @@ import math
 import numpy as np
 import pytest
 import trimesh
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from falloff.engine import ControlError, Deformer, Mesh
 from falloff.engine.controls import (
     CurveControl,
@@ -22,6 +19,8 @@ from falloff.engine.controls import (
     control_from_dict,
     rotation_matrix,
 )
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 RNG = np.random.default_rng(7)
 POINTS = RNG.uniform(-2.0, 2.0, size=(200, 3))
