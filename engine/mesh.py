@@ -36,7 +36,7 @@ _READABLE = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
 
 
 class DegenerateFacesWarning(UserWarning):
-    """The mesh has zero-area faces; they are kept but carry no surface distance."""
+    """The mesh has zero-area faces; they are kept, and the surface metric uses only their edges."""
 
 
 def _triangulate(faces: Any) -> np.ndarray:
@@ -127,8 +127,8 @@ class Mesh:
         self.uid = next(_UIDS)  # identifies this mesh in caches (ids of dead objects get reused)
         if len(self.degenerate_faces):
             warnings.warn(
-                f"{self.name}: {len(self.degenerate_faces)} zero-area faces; they are kept and ignored by the "
-                "surface metric",
+                f"{self.name}: {len(self.degenerate_faces)} zero-area faces; they are kept (the surface metric "
+                "uses only their edges)",
                 DegenerateFacesWarning,
                 stacklevel=2,
             )
@@ -196,8 +196,8 @@ class Mesh:
         import open3d as o3d
 
         m = o3d.geometry.TriangleMesh()
-        m.vertices = o3d.utility.Vector3dVector(self._vertices)
-        m.triangles = o3d.utility.Vector3iVector(self._faces.astype(np.int32))
+        m.vertices = o3d.utility.Vector3dVector(self._vertices.copy())
+        m.triangles = o3d.utility.Vector3iVector(self._faces.astype(np.int32, copy=True))
         return m
 
     @classmethod

@@ -27,6 +27,7 @@ _DEFAULT_POINTS = {
     "custom": [(0.0, 0.0), (0.25, 0.1), (0.5, 0.5), (0.75, 0.9), (1.0, 1.0)],
 }
 
+_MIN_GAP = 1e-6  # custom points closer than this in x would make the interpolant's slopes overflow
 _SAMPLES = 4097  # bspline: x(t) is inverted by dense sampling (error ~1e-7 for smooth curves)
 
 
@@ -44,8 +45,11 @@ def _check_points(points: Any, kind: str, min_points: int) -> np.ndarray:
     if (p < 0).any() or (p > 1).any():
         raise WarpError(f"{kind} warp points must lie in [0, 1] x [0, 1]; move the points inside the grid")
     dx = np.diff(p[:, 0])
-    if kind == "custom" and (dx <= 0).any():
-        raise WarpError("custom warp points need strictly increasing x; sort them or remove duplicates")
+    if kind == "custom" and (dx < _MIN_GAP).any():
+        raise WarpError(
+            f"custom warp points need strictly increasing x (at least {_MIN_GAP:g} apart); sort them or merge "
+            "points that sit on top of each other"
+        )
     if kind == "bspline" and (dx < 0).any():
         raise WarpError("B-spline control points need non-decreasing x so the curve is a function of W")
     if kind == "bspline" and (p[0, 0] != 0.0 or p[-1, 0] != 1.0):

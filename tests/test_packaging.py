@@ -1,0 +1,46 @@
+"""The distribution: a built wheel installs falloff.engine / falloff.widget and nothing bare."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
+    dist = tmp_path / "dist"
+    subprocess.run(
+        [sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", str(dist), str(ROOT)],
+        check=True, capture_output=True, text=True,
+    )
+    wheels = list(dist.glob("falloff-*.whl"))
+    assert len(wheels) == 1
+    env_dir = tmp_path / "venv"
+    venv.create(env_dir, with_pip=True)
+    py = env_dir / "bin" / "python"
+    # The wheel alone, without its dependencies: those come from this environment's site-packages,
+    # appended after the fresh venv's own, so the import proves the wheel's packaging, not the work tree.
+    subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "-q", str(wheels[0])], check=True)
+    deps = sysconfig.get_paths()["purelib"]
+    probe = (
+        "import sys, importlib.util as u; sys.path.append(%r)\n"
+        "import falloff.engine as e, falloff.widget as w\n"
+        "assert 'venv' in e.__file__ and %r not in e.__file__, e.__file__\n"
+        "assert u.find_spec('engine') is None and u.find_spec('widget') is None\n"
+        "m = e.Mesh.example('spot'); print(m.n_vertices)\n"
+    ) % (deps, str(ROOT))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([str(py), "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "2930"
+
+
+def test_editable_install_imports_from_the_work_tree():
+    import falloff.engine
+
+    assert Path(falloff.engine.__file__).resolve().parent == ROOT / "engine"

@@ -1,0 +1,349 @@
+"""Deformer weights against the patent's figures and hand-computed geometry."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from .geometry import MESHES, cylinder_strip, grid, point_to_polyline, strip, thin_disk
+
+METRICS = ("space", "edges", "surface")
+
+
+@pytest.fixture(scope="module")
+def fig5c():
+    V, F, col, row = strip()  # 61 rows: y = row / 60
+    return Mesh(V, F), row
+
+
+@pytest.mark.parametrize("metric", METRICS)
+def test_fig5c_weights_are_the_distance_fraction(fig5c, metric):
+    mesh, row = fig5c
+    d = Deformer("fig5c", focal=row >= 60, falloff=(row > 0) & (row < 60), metric=metric, warp=Warp.linear())
+    w = d.weights(mesh)
+    # FIG. 5C: a third of the way from the falloff boundary 0.33, half way 0.50, 3/4 of the way 0.75
+    assert np.allclose(w[row == 20], 1 / 3)
+    assert np.allclose(w[row == 30], 0.50)
+    assert np.allclose(w[row == 45], 0.75)
+    assert np.allclose(w[row == 60], 1.0) and np.allclose(w[row == 0], 0.0)
+    assert np.allclose(w, row / 60)  # every row: W = D_falloff / (D_focal + D_falloff)
+
+
+def test_evaluation_exposes_the_distances(fig5c):
+    mesh, row = fig5c
+    ev = Deformer("x", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.cubic()).evaluate(mesh)
+    i = np.flatnonzero(row == 20)[0]
+    assert ev.d_falloff[i] == pytest.approx(20 / 60) and ev.d_focal[i] == pytest.approx(40 / 60)
+    assert ev.raw[i] == pytest.approx(1 / 3)
+    assert ev.warped[i] == pytest.approx(3 / 9 - 2 / 27) == ev.weights[i]
+    assert ev.regions.focal_boundary[row == 60].all() and ev.regions.falloff_boundary[row == 0].all()
+
+
+def test_curved_strip_surface_follows_arc_space_follows_chord():
+    R, angle = 1.5, 0.75 * np.pi
+    V, F, theta = cylinder_strip(radius=R, angle=angle, sections=136)
+    m = Mesh(V, F)
+    k = np.round(theta / (angle / 135)).astype(int)
+    focal, falloff = k >= 135, (k > 0) & (k < 135)
+    lin = Warp.linear()
+    w_surface = Deformer("s", focal=focal, falloff=falloff, metric="surface", warp=lin).weights(m)
+    w_space = Deformer("p", focal=focal, falloff=falloff, metric="space", warp=lin).weights(m)
+    assert np.allclose(w_surface, theta / angle, atol=1e-9)  # arc-length fraction
+
+    def chord(a):
+        return 2 * R * np.sin(a / 2)
+
+    assert np.allclose(w_space, chord(theta) / (chord(theta) + chord(angle - theta)), atol=1e-9)
+    # the difference is real: at a quarter of the way the chord weight is clearly off the arc's
+    q = k == 34
+    assert abs(w_space[q].mean() - w_surface[q].mean()) > 0.02
+
+
+def test_fig5e_bent_focal_boundary_moves_the_nearest_point():
+    """FIG. 5D/5E: a peak on the focal boundary and a deflected falloff boundary.
+
+    The expected weights come from exact planar distances to the two boundary polylines
+    (brute force over their segments), not from the engine.
+    """
+    V, F, col, row = grid(81, 81)
+    m = Mesh(V, F)
+    x, y = V[:, 0], V[:, 1]
+    # focal: above y = 0.8, plus a triangular peak down to y = 0.55 at x = 0.5
+    peak = 0.8 - 0.25 * np.clip(1 - np.abs(x - 0.5) / 0.2, 0, None)
+    focal = y >= peak - 1e-9
+    # unaffected: below a parabola deflected upward in the middle
+    bottom = 0.1 + 0.15 * (1 - ((x - 0.5) / 0.5) ** 2)
+    unaffected = y <= bottom + 1e-9
+    falloff = ~focal & ~unaffected
+    ev = Deformer("bent", focal=focal, falloff=falloff, metric="surface", warp=Warp.linear()).evaluate(m)
+    fb = ev.regions.focal_boundary
+    ub = ev.regions.falloff_boundary
+    # exact planar distance to each boundary's vertices joined in x order (both are graphs of x)
+    def polyline(mask):
+        pts = V[mask][:, :2]
+        order = np.lexsort((pts[:, 1], pts[:, 0]))
+        return pts[order]
+
+    pts = V[falloff][:, :2]
+    d_fc = point_to_polyline(pts, polyline(fb))
+    d_fo = point_to_polyline(pts, polyline(ub))
+    expected = d_fo / (d_fc + d_fo)
+    got = ev.weights[falloff]
+    assert np.abs(got - expected).mean() < 0.01
+    # below the peak the nearest focal point is the peak's tip, not the straight part of the boundary
+    below_peak = np.flatnonzero(falloff & np.isclose(x, 0.5) & np.isclose(y, 0.45))
+    straight = np.flatnonzero(falloff & np.isclose(x, 0.0) & np.isclose(y, 0.45))
+    assert ev.weights[below_peak][0] > ev.weights[straight][0] + 0.1
+
+
+def test_thin_disk_surface_wraps_over_the_rim_space_does_not():
+    V, F, labels, top, bottom = thin_disk()
+    m = Mesh(V, F)
+    r = np.linalg.norm(V[:, :2], axis=1)
+    focal = (labels == "top") & (r <= 0.1 + 1e-9)
+    falloff = ~focal  # no unaffected region: inferred as the vertices farthest from the focal one
+    w_surface = Deformer("s", focal=focal, falloff=falloff, metric="surface", warp=Warp.linear()).weights(m)
+    w_space = Deformer("p", focal=focal, falloff=falloff, metric="space", warp=Warp.linear()).weights(m)
+    # across the surface: lowest at the bottom centre, falling monotonically top -> rim -> bottom
+    assert w_surface[bottom] == pytest.approx(0.0, abs=1e-9)
+    assert w_surface.argmin() == bottom
+    top_ring = (labels == "top") & np.isclose(r, 0.5)
+    rim = labels == "rim"
+    bottom_ring = (labels == "bottom") & np.isclose(r, 0.5)
+    assert w_surface[top_ring].min() > w_surface[rim].max() > w_surface[bottom_ring].max()
+    # expected from the unrolled geometry: surface distance from the focal circle r = 0.1 on top
+    # to a bottom point at radius s is (1 - 0.1) + 0.05 + (1 - s); to the bottom centre 1.95
+    s = 0.5
+    d_fc = 0.9 + 0.05 + (1 - s)
+    d_fo = s
+    assert w_surface[bottom_ring].mean() == pytest.approx(d_fo / (d_fc + d_fo), abs=0.02)
+    # through space the bottom centre is 0.05 below the top: its weight stays high
+    assert w_space[bottom] > 0.8
+
+
+def test_missing_focal_is_inferred_farthest_from_the_falloff_boundary(fig5c):
+    mesh, row = fig5c
+    d = Deformer("nofocal", focal=None, falloff=row > 0, warp=Warp.linear())
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"focal"}
+    assert ev.regions.focal_boundary[row == 60].all() and ev.regions.focal_boundary.sum() == 3
+    assert np.allclose(ev.weights, row / 60)  # the same weights as FIG. 5C
+
+
+def test_missing_unaffected_is_inferred_farthest_from_the_focal_region(fig5c):
+    mesh, row = fig5c
+    d = Deformer("nounaffected", focal=row == 60, falloff=row < 60, warp=Warp.linear(), min_weight=0.2)
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"unaffected"}
+    assert ev.regions.falloff_boundary[row == 0].all()
+    assert np.allclose(ev.weights[row == 0], 0.2)  # the inferred boundary takes min_weight
+    assert np.allclose(ev.weights, 0.2 + 0.8 * row / 60)
+
+
+def test_neither_region_uses_the_control_position(fig5c):
+    mesh, row = fig5c
+    V = mesh.vertices
+    pos = (0.1, 1.1, 0.0)  # above the middle vertex of the top row
+    d = Deformer("neither", falloff=np.ones(len(V), bool), metric="space", warp=Warp.linear(), position=pos)
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"both"}
+    top_mid = np.flatnonzero(np.isclose(V[:, 0], 0.1) & (row == 60))[0]
+    assert ev.regions.focal_boundary.sum() == 1 and ev.regions.focal_boundary[top_mid]
+    # farthest from (0.1, 1) through space: the two bottom corners
+    far = np.flatnonzero(ev.regions.falloff_boundary)
+    assert sorted(map(tuple, V[far][:, :2].round(9).tolist())) == [(0.0, 0.0), (0.2, 0.0)]
+    d_fc = np.linalg.norm(V - V[top_mid], axis=1)
+    d_fo = np.minimum(np.linalg.norm(V - [0, 0, 0], axis=1), np.linalg.norm(V - [0.2, 0, 0], axis=1))
+    assert np.allclose(ev.weights, d_fo / (d_fc + d_fo))
+    with pytest.raises(RegionError, match="control position"):
+        Deformer("lost", falloff=np.ones(len(V), bool)).weights(mesh)
+
+
+def test_limits_rescale_the_falloff_range(fig5c):
+    mesh, row = fig5c
+    d = Deformer("lim", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.linear(),
+                 max_weight=0.8, min_weight=0.2)
+    w = d.weights(mesh)
+    assert np.allclose(w[row == 60], 0.8)
+    assert np.allclose(w[row == 20], 0.2 + 0.6 / 3)
+    assert np.allclose(w[row == 0], 0.0)  # the painted unaffected region stays at 0
+    with pytest.raises(RegionError, match="min_weight <= max_weight"):
+        d.set_limits(0.3, 0.5)
+
+
+def test_offsets_and_overrides(fig5c):
+    mesh, row = fig5c
+    i20 = np.flatnonzero(row == 20)
+    d = Deformer("fix", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.linear())
+    d.set_offsets(i20[:1], 0.1)
+    d.set_overrides(i20[1:2], 0.9)
+    d.set_offsets(np.flatnonzero(row == 60)[:1], 0.5)  # clamped to 1
+    w = d.weights(mesh)
+    assert w[i20[0]] == pytest.approx(1 / 3 + 0.1)
+    assert w[i20[1]] == pytest.approx(0.9)
+    assert w[i20[2]] == pytest.approx(1 / 3)
+    assert w[np.flatnonzero(row == 60)[0]] == 1.0
+    d.clear_overrides()
+    assert d.weights(mesh)[i20[1]] == pytest.approx(1 / 3)
+    with pytest.raises(RegionError, match=r"\[0, 1\]"):
+        d.set_overrides([0], [1.5])
+
+
+def test_focal_wins_where_regions_overlap(fig5c):
+    mesh, row = fig5c
+    d = Deformer("overlap", focal=row >= 50, falloff=row > 0, warp=Warp.linear())
+    ev = d.evaluate(mesh)
+    assert not (ev.regions.focal & ev.regions.falloff).any()
+    assert np.allclose(ev.weights[row >= 50], 1.0)
+    assert np.allclose(ev.weights, np.minimum(row / 50, 1.0))
+
+
+def test_disconnected_mesh_weights_are_finite():
+    V, F, col, row = strip()
+    V2 = np.vstack([V, V + [1, 0, 0]])
+    F2 = np.vstack([F, F + len(V)])
+    row2 = np.r_[row, row]
+    m = Mesh(V2, F2)
+    first = np.arange(len(V2)) < len(V)
+    d = Deformer("one", focal=first & (row2 == 60), falloff=first & (row2 > 0) & (row2 < 60), warp=Warp.linear())
+    w = d.weights(m)
+    assert np.allclose(w[: len(V)], row / 60) and np.allclose(w[len(V) :], 0)
+    # focal on one part, falloff on the other: that part infers both boundaries, still finite
+    d2 = Deformer("split", focal=first & (row2 == 60), falloff=~first, warp=Warp.linear())
+    w2 = d2.weights(m)
+    assert np.isfinite(w2).all() and w2.min() >= 0 and w2.max() <= 1
+    assert w2[~first].max() == pytest.approx(1.0)
+
+
+def test_region_errors(fig5c):
+    mesh, row = fig5c
+    with pytest.raises(RegionError, match="out of range"):
+        Deformer("x", focal=[10_000]).weights(mesh)
+    with pytest.raises(RegionError, match="negative"):
+        Deformer("x", focal=[-1])
+    with pytest.raises(RegionError, match="entries"):
+        Deformer("x", focal=np.ones(5, bool)).weights(mesh)
+    with pytest.raises(ValueError, match="unknown metric"):
+        Deformer("x", metric="taxicab")
+    with pytest.raises(TypeError, match="Warp"):
+        Deformer("x", warp="cubic")
+
+
+def test_nothing_painted_gives_zero_weights(fig5c):
+    mesh, _ = fig5c
+    assert not Deformer("empty").weights(mesh).any()
+
+
+def test_to_dict_round_trip_and_fingerprint(fig5c):
+    mesh, row = fig5c
+    d = Deformer("brow", focal=row >= 55, falloff=(row > 10) & (row < 55), metric="edges",
+                 warp=Warp.custom([(0, 0), (0.4, 0.2), (1, 1)]), max_weight=0.9, min_weight=0.1,
+                 offsets={3: 0.05}, overrides={4: 0.5}, position=(0, 1, 0))
+    back = Deformer.from_dict(json.loads(json.dumps(d.to_dict())))
+    assert np.array_equal(back.weights(mesh), d.weights(mesh))
+    assert back.fingerprint() == d.fingerprint()
+    rev = d.revision
+    d.warp = Warp.cubic()
+    assert d.revision > rev and d.fingerprint() != back.fingerprint()
+
+
+def test_warp_change_reuses_the_distances(fig5c, monkeypatch):
+    mesh, row = fig5c
+    d = Deformer("cache", focal=row >= 60, falloff=(row > 0) & (row < 60))
+    d.weights(mesh)
+    import falloff.engine.deformer as mod
+
+    calls = []
+    monkeypatch.setattr(mod, "distances_at", lambda *a, **k: calls.append(1))
+    d.warp = Warp.linear()
+    assert np.allclose(d.weights(mesh), row / 60) and not calls
+    d.falloff = (row > 5) & (row < 60)
+    with pytest.raises(TypeError):  # an edit does need new distances: the patched function is called
+        d.weights(mesh)
+    assert calls
+
+
+@pytest.mark.parametrize("name", ["woody", "spot", "homer", "cheburashka", "fandisk", "stanford-bunny", "ogre"])
+def test_real_meshes_give_sane_weights(name):
+    m = Mesh.load(MESHES / f"{name}.obj")
+    c = int(np.argmax(np.bincount(m.components)))
+    seed = np.flatnonzero(m.components == c)[0]
+    from falloff.engine import distance_field
+
+    d = distance_field(m, [seed], "surface")
+    r = np.quantile(d[np.isfinite(d)], 0.1)
+    focal, falloff = d < 0.3 * r, (d >= 0.3 * r) & (d < r)
+    for metric in METRICS:
+        w = Deformer(name, focal=focal, falloff=falloff, metric=metric, warp=Warp.linear()).weights(m)
+        assert np.isfinite(w).all() and w.min() >= 0 and w.max() <= 1
+        assert np.all(w[focal] == 1.0) and np.all(w[~focal & ~falloff] == 0.0)
+        # weights fall with the distance from the seed: compare the inner and outer halves of the ring
+        inner, outer = falloff & (d < 0.65 * r), falloff & (d >= 0.65 * r)
+        assert w[inner].mean() > w[outer].mean()
+
+
+def test_real_mesh_weights_match_exact_geodesic_weights():
+    """Weights from our surface metric vs weights built from a peer's exact geodesics."""
+    import pygeodesic.geodesic as geodesic
+
+    m = Mesh.load(MESHES / "fandisk.obj")
+    from falloff.engine import distance_field
+
+    d = distance_field(m, [100], "surface")
+    r = np.quantile(d, 0.2)
+    focal, falloff = d < 0.3 * r, (d >= 0.3 * r) & (d < r)
+    ev = Deformer("f", focal=focal, falloff=falloff, warp=Warp.linear()).evaluate(m)
+    exact = geodesic.PyGeodesicAlgorithmExact(m.vertices, m.faces)
+    d_fc, _ = exact.geodesicDistances(np.flatnonzero(ev.regions.focal_boundary), None)
+    d_fo, _ = exact.geodesicDistances(np.flatnonzero(ev.regions.falloff_boundary), None)
+    w_exact = d_fo / (d_fc + d_fo)
+    # the peer measures to boundary vertices, we to the boundary polyline: close, not identical
+    assert np.abs(ev.weights[falloff] - w_exact[falloff]).mean() < 0.02
+
+
+# ---------------------------------------------------------------------- properties
+@st.composite
+def random_mesh_and_regions(draw):
+    n = draw(st.integers(8, 60))
+    seed = draw(st.integers(0, 2**31 - 1))
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(n, 3))
+    P /= np.linalg.norm(P, axis=1, keepdims=True)
+    P *= rng.uniform(0.5, 2.0, size=(n, 1))
+    F = ConvexHull(P).simplices
+    if draw(st.booleans()):  # collapse a vertex onto another: zero-area faces
+        P[1] = P[0]
+    focal = rng.random(n) < draw(st.floats(0, 0.5))
+    falloff = rng.random(n) < draw(st.floats(0, 1))
+    metric = draw(st.sampled_from(METRICS))
+    k = draw(st.integers(2, 6))
+    pts = np.stack([np.linspace(0, 1, k), rng.random(k)], axis=1)
+    warp = draw(st.sampled_from([Warp.linear(), Warp.cubic(), Warp.bspline(pts), Warp.custom(pts)]))
+    hi = draw(st.floats(0, 1))
+    lo = draw(st.floats(0, 1)) * hi
+    return P, F, focal, falloff, metric, warp, hi, lo
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_mesh_and_regions())
+def test_weights_are_finite_and_bounded_on_random_meshes(case):
+    import warnings
+
+    P, F, focal, falloff, metric, warp, hi, lo = case
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        m = Mesh(P, F)
+    d = Deformer("r", focal=focal, falloff=falloff, metric=metric, warp=warp, max_weight=hi, min_weight=lo,
+                 position=(0, 0, 0))
+    w = d.weights(m)
+    assert w.shape == (len(P),) and np.isfinite(w).all()
+    assert w.min() >= 0 and w.max() <= 1
+    assert np.allclose(w[focal], hi)
+    reg = resolve_regions(m, focal, falloff, metric=metric, position=(0, 0, 0))
+    assert np.all(w[reg.unaffected] == 0)
