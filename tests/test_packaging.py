@@ -28,12 +28,12 @@ def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
     subprocess.run([str(py), "-m", "pip", "install", "--no-deps", "-q", str(wheels[0])], check=True)
     deps = sysconfig.get_paths()["purelib"]
     probe = (
-        "import sys, importlib.util as u; sys.path.append(%r)\n"
+        f"import sys, importlib.util as u; sys.path.append({deps!r})\n"
         "import falloff.engine as e, falloff.widget as w\n"
-        "assert 'venv' in e.__file__ and %r not in e.__file__, e.__file__\n"
+        f"assert 'venv' in e.__file__ and {str(ROOT)!r} not in e.__file__, e.__file__\n"
         "assert u.find_spec('engine') is None and u.find_spec('widget') is None\n"
         "m = e.Mesh.example('spot'); print(m.n_vertices)\n"
-    ) % (deps, str(ROOT))
+    )
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([str(py), "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
