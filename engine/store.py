@@ -496,8 +496,21 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
                 ) from None
             if d.name != dname:
                 raise ProjectFileError(f"{path}: deformer row {dname!r} describes {d.name!r}; the file is damaged")
+            n = mesh.n_vertices
+            for what, idx in (
+                ("focal", d.focal),
+                ("falloff", d.falloff),
+                ("offsets", d.offsets[0]),
+                ("overrides", d.overrides[0]),
+            ):
+                if len(idx) and (int(idx.max()) >= n or int(idx.min()) < 0):
+                    raise ProjectFileError(
+                        f"{path}: deformer {dname!r} has {what} vertex {int(idx.max())} but the mesh has "
+                        f"vertices 0..{n - 1}; the file is damaged"
+                    )
+            color = _text(color, "a colour", path, 64)
             try:
-                rig.add(d, color=_text(color, "a colour", path, 64), hidden=bool(hidden), locked=bool(locked))
+                rig.add(d, color=color, hidden=bool(hidden), locked=bool(locked))
             except FalloffError as exc:
                 raise ProjectFileError(f"{path}: deformer {dname!r} cannot be added ({exc})") from None
             if nw != mesh.n_vertices:
