@@ -201,7 +201,7 @@ from tests.test_store import build_rig as build
 
 
 def _child(tmp_path: Path, version: int) -> Path:
-    (tmp_path / "test_store_child.py").write_text(CHILD_BUILD.format(repo=str(REPO.parent)))
+    (tmp_path / "test_store_child.py").write_text(CHILD_BUILD.format(repo=str(REPO)))
     script = tmp_path / f"child{version}.py"
     script.write_text(CHILD.format(tests=str(tmp_path), version=version))
     return script
@@ -221,7 +221,7 @@ def _wait_for(marker: Path, proc: subprocess.Popen, timeout: float = 60.0) -> No
 
 def _python_env() -> dict:
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO.parent), env.get("PYTHONPATH", "")])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
     return env
 
 
@@ -279,7 +279,7 @@ def test_two_processes_saving_the_same_file(tmp_path):
     code = textwrap.dedent(
         f"""
         import sys
-        sys.path.insert(0, {str(REPO.parent)!r})
+        sys.path.insert(0, {str(REPO)!r})
         from tests.test_store import build_rig
         from falloff.engine import store
         rig = build_rig(int(sys.argv[1]))
