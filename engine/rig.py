@@ -292,9 +292,10 @@ class Rig:
         self._txn: dict | None = None
         self._history_paused = 0
         # Weight cache: id(deformer) -> OrderedDict[fingerprint -> (n,) array]; plus last revision seen.
-        self._cache: dict[int, OrderedDict[str, np.ndarray]] = {}
+        self._cache: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
         self._seen: dict[int, tuple[int, str]] = {}
         self.stats = {"computed": 0, "reused": 0}
+        self.cache_size = 4  # weight vectors kept per deformer (recent states, for instant undo)
         with self._paused_history():
             for d in deformers:
                 self.add(d)
@@ -899,10 +900,19 @@ class Rig:
             d.clear_overrides(idx)
 
     # ------------------------------------------------------------------ weights
+    def _lru(self, d: Deformer) -> OrderedDict[str, np.ndarray]:
+        # Keyed by id(d) with d itself held, so the id cannot be reused while the entry lives.
+        entry = self._cache.get(id(d))
+        if entry is None or entry[0] is not d:
+            entry = (d, OrderedDict())
+            self._cache[id(d)] = entry
+            self._seen.pop(id(d), None)
+        return entry[1]
+
     def _weights_of(self, d: Deformer) -> np.ndarray:
         key = id(d)
+        lru = self._lru(d)
         seen = self._seen.get(key)
-        lru = self._cache.setdefault(key, OrderedDict())
         if seen is not None and seen[0] == d.revision and seen[1] in lru:
             self.stats["reused"] += 1
             lru.move_to_end(seen[1])
@@ -917,7 +927,7 @@ class Rig:
         w.setflags(write=False)
         self.stats["computed"] += 1
         lru[fp] = w
-        while len(lru) > 4:
+        while len(lru) > self.cache_size:
             lru.popitem(last=False)
         return w
 
@@ -925,8 +935,7 @@ class Rig:
         """Install precomputed weights (e.g. read from a project file) for ``d`` at ``fingerprint``."""
         w = np.array(weights, dtype=np.float64)
         w.setflags(write=False)
-        lru = self._cache.setdefault(id(d), OrderedDict())
-        lru[fingerprint] = w
+        self._lru(d)[fingerprint] = w
 
     def raw_weights(self) -> np.ndarray:
         """Each deformer's own weights (with edits), not blended: (n_vertices, n_deformers)."""
@@ -938,7 +947,8 @@ class Rig:
 
     def _prune_cache(self) -> None:
         live = {id(e.deformer) for e in self._entries}
-        live |= {k for r in self._undo + self._redo for k in (*r.states_before, *r.states_after)}
+        for r in self._undo + self._redo:  # kept for undo: removed deformers, earlier states
+            live |= {id(x[0]) for x in (*r.struct_before[1], *r.struct_after[1])}
         for k in list(self._cache):
             if k not in live:
                 del self._cache[k]
