@@ -548,8 +548,8 @@ def closest_points_on_triangles(points: Any, triangles: Any) -> tuple[np.ndarray
         rows = np.arange(len(best))
         vb, wb = v[rows, best], w[rows, best]
         face[start : start + len(best)] = best
-        b = np.clip(np.stack([1.0 - vb - wb, vb, wb], axis=1), 0.0, 1.0)
-        bary[start : start + len(best)] = b / b.sum(axis=1, keepdims=True)
+        bc = np.clip(np.stack([1.0 - vb - wb, vb, wb], axis=1), 0.0, 1.0)
+        bary[start : start + len(best)] = bc / bc.sum(axis=1, keepdims=True)
     return face, bary
 
 

@@ -347,3 +347,21 @@ def test_control_position_stands_in_when_no_focal_or_unaffected_region():
     nearest = int(np.argmin(np.linalg.norm(v - pivot, axis=1)))
     assert w[nearest] == pytest.approx(1.0)
     assert np.argmax(w) == nearest
+
+
+def test_large_point_sets_are_processed_in_blocks_correctly():
+    # More points than one processing block (2048; 16384 for lattices): results must not depend
+    # on where blocks split, and translations stay exact translations.
+    big = np.random.default_rng(1).uniform(-2.0, 2.0, size=(20000, 3))
+    t = np.array([0.0, 0.25, -0.5])
+    for ctl in _all_controls():
+        whole = ctl.deform(big)
+        pieces = np.concatenate([ctl.deform(big[i : i + 1500]) for i in range(0, len(big), 1500)])
+        np.testing.assert_array_equal(whole, pieces)
+    moved = [
+        CurveControl(LINE).translate(t),
+        SurfaceControl(QUAD_V, QUAD_F).translate(t),
+        LatticeControl((-2.5, -2.5, -2.5), (2.5, 2.5, 2.5), (2, 3, 2)).translate(t),
+    ]
+    for ctl in moved:
+        np.testing.assert_allclose(ctl.deform(big), big + t, rtol=0, atol=1e-12)
