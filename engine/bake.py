@@ -1,0 +1,933 @@
+"""The bake: recompute and export the weights of many project files, resumably, in parallel.
+
+One **item** is one project file (``.falloff``, see :mod:`falloff.engine.store`), optionally with
+a dense **target mesh** its regions are transferred to (:mod:`falloff.engine.transfer`). Baking an
+item opens the project, recomputes every deformer's weights and the blend from the regions (the
+weights stored in the project are not trusted), and writes the chosen exports into the output
+folder as ``NAME.glb`` (glTF skin), ``NAME.npz``, ``NAME.xml`` (Maya deformerWeights),
+``NAME.json`` and ``NAME.usda`` (UsdSkel), then a manifest ``NAME.bake.json``.
+
+Resume
+    The manifest holds the item's **content key**: a SHA-256 of the mesh arrays, the blend mode,
+    each deformer's name, lock and :meth:`~falloff.engine.Deformer.fingerprint`, the target
+    mesh file's bytes and the formats. A rerun skips an item whose key matches its manifest and
+    whose outputs are all present at the recorded sizes; anything else is redone. The manifest is
+    written last, so an interrupted item has none (or a stale one) and is redone.
+Atomic outputs
+    Every file is written to a temporary file in the output folder and moved into place with
+    ``os.replace``: a reader never sees half a file, and a killed bake leaves the old one.
+Failures
+    An item that fails (unreadable project, broken mesh, an export refusing the data) is
+    reported with its error and the batch goes on; :func:`bake` returns every item's result.
+Where it runs
+    ``mode="serial"`` in this process; ``"processes"`` (the default) in local worker processes
+    (``concurrent.futures.ProcessPoolExecutor``, nothing to start); ``"dask"`` on a Dask
+    distributed scheduler (``scheduler="tcp://host:8786"``, or a ``distributed.Client``). Dask
+    gets one task per project, holding paths and plain data only, and reschedules the tasks of
+    a worker that dies; a project whose mesh has at least ``split_vertices`` vertices gets one
+    task per deformer (plus one to prepare and one to export), so one huge asset spreads over
+    the cluster. Dask is imported only in that mode.
+
+>>> from falloff.engine.bake import bake
+>>> results = bake(["assets/*.falloff"], "baked/", formats=("gltf", "npz", "maya"))
+>>> [r.status for r in results]      # "baked", "skipped" or "failed"
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import glob
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any, TextIO
+
+import numpy as np
+
+from .errors import FalloffError
+
+if TYPE_CHECKING:
+    from .rig import Rig
+
+__all__ = [
+    "BAKE_VERSION",
+    "EXTENSIONS",
+    "FORMATS",
+    "BakeItem",
+    "BakeResult",
+    "Progress",
+    "bake",
+    "bake_item",
+    "content_key",
+    "expand_projects",
+    "parse_formats",
+    "plan",
+    "summary_table",
+]
+
+BAKE_VERSION = 1
+EXTENSIONS = {"gltf": ".glb", "npz": ".npz", "maya": ".xml", "json": ".json", "usd": ".usda"}
+FORMATS = tuple(EXTENSIONS)
+MANIFEST = ".bake.json"
+STAGING = ".falloff-bake"
+DEFAULT_SPLIT_VERTICES = 500_000
+
+
+# ---------------------------------------------------------------------------------- items
+
+
+@dataclass(frozen=True)
+class BakeItem:
+    """One project to bake. Plain data (strings), so it travels to any worker as it is.
+
+    Attributes
+    ----------
+    project : str
+        Path of the project file.
+    out_dir : str
+        Output folder.
+    name : str
+        Stem of the output files (the project's stem, made unique within a batch).
+    formats : tuple of str
+        Among :data:`FORMATS`.
+    target_mesh : str or None
+        Dense mesh file to transfer the regions to, or None to bake on the project's own mesh.
+    force : bool
+        Bake even if the manifest says the outputs are current.
+    """
+
+    project: str
+    out_dir: str
+    name: str
+    formats: tuple[str, ...]
+    target_mesh: str | None = None
+    force: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "formats": list(self.formats)}
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> BakeItem:
+        return cls(**{**d, "formats": tuple(d["formats"])})
+
+    def output(self, fmt: str) -> str:
+        """Path of the output file for ``fmt``."""
+        return os.path.join(self.out_dir, self.name + EXTENSIONS[fmt])
+
+    @property
+    def manifest(self) -> str:
+        return os.path.join(self.out_dir, self.name + MANIFEST)
+
+
+@dataclass
+class BakeResult:
+    """What happened to one item.
+
+    Attributes
+    ----------
+    project, name : str
+    status : {"baked", "skipped", "failed"}
+    outputs : list of str
+        Files written (or found current, when skipped).
+    error : str or None
+        ``"ErrorType: message"`` for a failed item.
+    seconds : float
+        Time spent on the item (by the worker that finished it).
+    key : str or None
+        The item's content key.
+    n_vertices, n_deformers : int or None
+        Of the baked mesh (the target mesh, with a transfer).
+    tasks : int
+        Number of tasks the item ran as (more than 1 when split per deformer).
+    """
+
+    project: str
+    name: str
+    status: str
+    outputs: list[str] = field(default_factory=list)
+    error: str | None = None
+    seconds: float = 0.0
+    key: str | None = None
+    n_vertices: int | None = None
+    n_deformers: int | None = None
+    tasks: int = 1
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> BakeResult:
+        return cls(**d)
+
+    @property
+    def ok(self) -> bool:
+        return self.status != "failed"
+
+
+def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
+    """``"gltf,npz,maya"`` or an iterable of names -> validated tuple (order kept, no repeats)."""
+    parts = formats.split(",") if isinstance(formats, str) else list(formats)
+    out: list[str] = []
+    for p in parts:
+        f = str(p).strip().lower()
+        f = {"glb": "gltf", "xml": "maya", "usda": "usd"}.get(f, f)
+        if not f:
+            continue
+        if f not in EXTENSIONS:
+            raise FalloffError(f"unknown bake format {p!r}; use some of {', '.join(FORMATS)}")
+        if f not in out:
+            out.append(f)
+    if not out:
+        raise FalloffError(f"no bake format given; use some of {', '.join(FORMATS)}")
+    return tuple(out)
+
+
+def expand_projects(patterns: Iterable[str | os.PathLike[str]]) -> tuple[list[str], list[str]]:
+    """Expand paths and globs (``**`` recurses) in order, without repeats.
+
+    Returns
+    -------
+    paths : list of str
+        Existing files matched by a glob, and every literal path (existing or not, so a missing
+        one is reported as a failed item rather than dropped).
+    unmatched : list of str
+        Glob patterns that matched nothing.
+    """
+    paths: list[str] = []
+    unmatched: list[str] = []
+    seen: set[str] = set()
+    for pat in patterns:
+        s = os.fspath(pat)
+        if glob.has_magic(s):
+            hits = sorted(h for h in glob.glob(s, recursive=True) if os.path.isfile(h))
+            if not hits:
+                unmatched.append(s)
+        else:
+            hits = [s]
+        for h in hits:
+            a = os.path.abspath(h)
+            if a not in seen:
+                seen.add(a)
+                paths.append(a)
+    return paths, unmatched
+
+
+def plan(
+    projects: Sequence[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    formats: str | Iterable[str] = ("gltf", "npz", "maya"),
+    *,
+    target_mesh: str | os.PathLike[str] | None = None,
+    force: bool = False,
+) -> list[BakeItem]:
+    """Items for already-expanded project paths.
+
+    Output names are the project stems; stems shared by several projects get a short hash of
+    the project's full path appended, so no two items write the same files.
+    ``target_mesh`` may hold ``{stem}``: it is filled in per project
+    (``"dense/{stem}.obj"``); otherwise every project transfers to the same mesh.
+    """
+    fmts = parse_formats(formats)
+    out = os.path.abspath(os.fspath(out_dir))
+    paths = [os.path.abspath(os.fspath(p)) for p in projects]
+    stems = [os.path.splitext(os.path.basename(p))[0] or "project" for p in paths]
+    items = []
+    for p, stem in zip(paths, stems, strict=True):
+        name = stem
+        if stems.count(stem) > 1:
+            name = f"{stem}-{hashlib.sha1(p.encode()).hexdigest()[:8]}"
+        tm = None
+        if target_mesh is not None:
+            tm = os.fspath(target_mesh)
+            if "{stem}" in tm:
+                tm = tm.replace("{stem}", stem)
+            tm = os.path.abspath(tm)
+        items.append(BakeItem(p, out, name, fmts, tm, bool(force)))
+    return items
+
+
+# ------------------------------------------------------------------------------ hashing
+
+
+def _mesh_digest(h: Any, vertices: np.ndarray, faces: np.ndarray) -> None:
+    for arr, dt in ((vertices, "<f8"), (faces, "<i8")):
+        a = np.ascontiguousarray(arr, dtype=np.dtype(dt))
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+
+
+def _file_digest(path: str) -> str:
+    h = hashlib.sha256()
+    try:
+        with open(path, "rb") as f:
+            for chunk in iter(lambda: f.read(1 << 20), b""):
+                h.update(chunk)
+    except OSError as exc:
+        raise FalloffError(f"cannot read the target mesh {path}: {exc.strerror}") from None
+    return h.hexdigest()
+
+
+def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = None) -> str:
+    """The content hash that decides whether an item must be baked again.
+
+    Covers the mesh arrays, the blend mode, each deformer's name, lock and fingerprint (regions,
+    metric, warp, limits, corrections, control position), the target mesh's content digest and
+    the formats, plus :data:`BAKE_VERSION`.
+    """
+    h = hashlib.sha256()
+    h.update(f"falloff-bake-{BAKE_VERSION}|{rig.blend}|".encode())
+    _mesh_digest(h, rig.mesh.vertices, rig.mesh.faces)
+    for d, locked in zip(rig.deformers, rig.locked, strict=True):
+        h.update(json.dumps([d.name, bool(locked), d.fingerprint()]).encode())
+    h.update(json.dumps([sorted(formats), target_digest]).encode())
+    return h.hexdigest()
+
+
+# ----------------------------------------------------------------------------- outputs
+
+
+@functools.cache
+def _umask() -> int:
+    mask = os.umask(0o022)  # the only way to read it; done once per process
+    os.umask(mask)
+    return mask
+
+
+def _readable(path: str) -> None:
+    """Give a file written through ``mkstemp`` (0600) the usual permissions (0666 less the umask)."""
+    with contextlib.suppress(OSError):
+        os.chmod(path, 0o666 & ~_umask())
+
+
+def _atomic_bytes(path: str, data: bytes) -> None:
+    folder = os.path.dirname(path)
+    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        _readable(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def _read_manifest(item: BakeItem) -> dict[str, Any] | None:
+    try:
+        with open(item.manifest, encoding="utf-8") as f:
+            m = json.load(f)
+    except (OSError, ValueError):
+        return None
+    return m if isinstance(m, dict) else None
+
+
+def _current(item: BakeItem, key: str) -> list[str] | None:
+    """The outputs if the manifest says they are current for ``key`` and they are all there."""
+    m = _read_manifest(item)
+    if not m or m.get("key") != key or not isinstance(m.get("outputs"), dict):
+        return None
+    files = []
+    for fmt in item.formats:
+        entry = m["outputs"].get(fmt)
+        path = item.output(fmt)
+        if not isinstance(entry, dict) or entry.get("file") != os.path.basename(path):
+            return None
+        try:
+            if os.path.getsize(path) != entry.get("size"):
+                return None
+        except OSError:
+            return None
+        files.append(path)
+    return files
+
+
+def _write_manifest(item: BakeItem, key: str, rig: Rig, seconds: float) -> None:
+    outputs = {}
+    for fmt in item.formats:
+        path = item.output(fmt)
+        outputs[fmt] = {"file": os.path.basename(path), "size": os.path.getsize(path), "sha256": _file_digest(path)}
+    doc = {
+        "format": "falloff-bake-manifest",
+        "version": BAKE_VERSION,
+        "key": key,
+        "project": item.project,
+        "target_mesh": item.target_mesh,
+        "n_vertices": rig.mesh.n_vertices,
+        "deformers": rig.names,
+        "blend": rig.blend,
+        "outputs": outputs,
+        "seconds": round(seconds, 4),
+        "baked_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    _atomic_bytes(item.manifest, (json.dumps(doc, indent=1) + "\n").encode())
+
+
+def _usd_name(name: str, used: set[str]) -> str:
+    s = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "_"
+    if s[0].isdigit():
+        s = "_" + s
+    base, k = s, 1
+    while s in used:
+        k += 1
+        s = f"{base}_{k}"
+    used.add(s)
+    return s
+
+
+def write_usda(path: str, rig: Rig) -> None:
+    """A UsdSkel ``.usda``: the rest mesh, a skeleton (root + one joint per deformer) and skinning.
+
+    Joint indices and weights are the same top-4 influences as the glTF skin (rest weight on
+    joint 0, :func:`falloff.engine.export.skin_influences`); joints sit at the deformers'
+    pivots. Written as text (no ``pxr`` needed), atomically.
+    """
+    from .export import ROOT_JOINT, skin_influences
+
+    mesh = rig.mesh
+    w = rig.weights()
+    joints, top = skin_influences(w, 4)
+    used: set[str] = set()
+    root = _usd_name(ROOT_JOINT, used)
+    names = [f"{root}/{_usd_name(n, used)}" for n in rig.names]
+    pivots = rig._joint_pivots()  # no public accessor yet: the glTF export's joint positions
+    mname = _usd_name(mesh.name or "mesh", set())
+
+    def arr(a: np.ndarray, fmt: str, group: int = 1) -> str:
+        flat = np.asarray(a).reshape(-1, group)
+        if group == 1:
+            return "[" + ", ".join(fmt % v for v in flat[:, 0]) + "]"
+        return "[" + ", ".join("(" + ", ".join(fmt % v for v in row) + ")" for row in flat) + "]"
+
+    def mat(t: np.ndarray) -> str:
+        return f"( (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), ({t[0]!r}, {t[1]!r}, {t[2]!r}, 1) )"
+
+    rest = [mat(np.zeros(3))] + [mat(p) for p in pivots]
+    bind = rest
+    lines = [
+        "#usda 1.0",
+        "(",
+        '    defaultPrim = "Rig"',
+        '    upAxis = "Y"',
+        '    doc = "falloff bake"',
+        ")",
+        "",
+        'def SkelRoot "Rig" (',
+        '    prepend apiSchemas = ["SkelBindingAPI"]',
+        ")",
+        "{",
+        "    rel skel:skeleton = </Rig/Skel>",
+        '    def Skeleton "Skel"',
+        "    {",
+        "        uniform token[] joints = [" + ", ".join(json.dumps(j) for j in [root, *names]) + "]",
+        "        uniform matrix4d[] bindTransforms = [" + ", ".join(bind) + "]",
+        "        uniform matrix4d[] restTransforms = [" + ", ".join(rest) + "]",
+        "    }",
+        f'    def Mesh "{mname}" (',
+        '        prepend apiSchemas = ["SkelBindingAPI"]',
+        "    )",
+        "    {",
+        "        point3f[] points = " + arr(mesh.vertices, "%.9g", 3),
+        "        int[] faceVertexCounts = " + arr(np.full(mesh.n_faces, 3), "%d"),
+        "        int[] faceVertexIndices = " + arr(mesh.faces, "%d"),
+        '        uniform token subdivisionScheme = "none"',
+        "        int[] primvars:skel:jointIndices = " + arr(joints, "%d") + " (",
+        '            interpolation = "vertex"',
+        "            elementSize = 4",
+        "        )",
+        "        float[] primvars:skel:jointWeights = " + arr(top, "%.9g") + " (",
+        '            interpolation = "vertex"',
+        "            elementSize = 4",
+        "        )",
+        "        rel skel:skeleton = </Rig/Skel>",
+        "    }",
+        "}",
+        "",
+    ]
+    _atomic_bytes(path, "\n".join(lines).encode("utf-8"))
+
+
+def _write_outputs(item: BakeItem, rig: Rig) -> list[str]:
+    os.makedirs(item.out_dir, exist_ok=True)
+    files = []
+    for fmt in item.formats:
+        path = item.output(fmt)
+        if fmt == "gltf":
+            rig.export_gltf(path)
+        elif fmt == "npz":
+            rig.export_npz(path)
+        elif fmt == "maya":
+            rig.export_maya(path)
+        elif fmt == "json":
+            rig.export_json(path)
+        else:
+            from . import export
+
+            writer = getattr(export, "write_usd", None)
+            if writer is not None and hasattr(rig, "export_usd"):  # the rig issue's own USD, when it lands
+                rig.export_usd(path)
+            else:
+                write_usda(path, rig)
+        _readable(path)  # the exports' own atomic writes leave mkstemp's 0600
+        files.append(path)
+    return files
+
+
+# ------------------------------------------------------------------------------- baking
+
+
+def _open(item: BakeItem) -> tuple[Rig, str]:
+    """The rig to bake (fresh: nothing seeded from the file, so every weight is recomputed) and its key."""
+    import warnings
+
+    from .rig import Rig
+
+    saved = Rig.open(item.project)
+    digest = None
+    source = saved
+    if item.target_mesh is not None:
+        from .mesh import Mesh
+        from .transfer import transfer_rig
+
+        digest = _file_digest(item.target_mesh)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            dense = Mesh.load(item.target_mesh)
+        source = transfer_rig(saved, dense)
+    key = content_key(saved, item.formats, digest)
+    rig = Rig(source.mesh, blend=source.blend)
+    for j, d in enumerate(source.deformers):
+        rig.add(d.copy(), color=source.colors[j], hidden=source.hidden[j], locked=source.locked[j])
+    rig.clear_history()
+    return rig, key
+
+
+def _failed(item: BakeItem, exc: BaseException, t0: float) -> BakeResult:
+    msg = str(exc) or repr(exc)
+    return BakeResult(item.project, item.name, "failed", error=f"{type(exc).__name__}: {msg}", seconds=_since(t0))
+
+
+def _since(t0: float) -> float:
+    return time.perf_counter() - t0
+
+
+def bake_item(
+    item: BakeItem | dict[str, Any],
+    on_start: Callable[[str], Any] | None = None,
+    split_vertices: int | None = None,
+) -> dict[str, Any]:
+    """Bake one item where this function runs (a worker process, a Dask task, or here).
+
+    Parameters
+    ----------
+    item : BakeItem or its ``to_dict()``
+    on_start : callable, optional
+        Called with the project path before anything else (instrumentation; fault injection in
+        the tests). Runs in the worker.
+    split_vertices : int, optional
+        When the mesh has at least this many vertices and more than one deformer, nothing is
+        computed: the prepared rig is staged (``.falloff-bake/`` in the output folder) and the
+        result has status ``"split"`` so the caller can run :func:`weigh_deformer` per deformer
+        and :func:`finish_split`.
+
+    Returns
+    -------
+    dict
+        :meth:`BakeResult.to_dict` (plain data), or for ``"split"`` also ``staging``.
+        Exceptions in the item are caught and returned as a failed result; only
+        ``KeyboardInterrupt`` and ``SystemExit`` propagate.
+    """
+    it = item if isinstance(item, BakeItem) else BakeItem.from_dict(item)
+    t0 = time.perf_counter()
+    if on_start is not None:
+        on_start(it.project)
+    try:
+        rig, key = _open(it)
+        base = {"n_vertices": rig.mesh.n_vertices, "n_deformers": len(rig), "key": key}
+        if not it.force:
+            files = _current(it, key)
+            if files is not None:
+                return BakeResult(it.project, it.name, "skipped", files, seconds=_since(t0), **base).to_dict()
+        if split_vertices is not None and rig.mesh.n_vertices >= split_vertices and len(rig) > 1:
+            staging = _stage(it, rig, key)
+            res = BakeResult(it.project, it.name, "split", seconds=_since(t0), tasks=len(rig) + 2, **base).to_dict()
+            return {**res, "staging": staging}
+        rig.weights()
+        files = _write_outputs(it, rig)
+        _write_manifest(it, key, rig, _since(t0))
+        return BakeResult(it.project, it.name, "baked", files, seconds=_since(t0), **base).to_dict()
+    except Exception as exc:  # one item's failure never stops the batch
+        return _failed(it, exc, t0).to_dict()
+
+
+# ----------------------------------------------------------------- per-deformer (large meshes)
+
+
+def _stage(item: BakeItem, rig: Rig, key: str) -> str:
+    """Write the prepared rig as plain arrays + JSON (no pickle) for the per-deformer tasks."""
+    import io
+
+    folder = os.path.join(item.out_dir, STAGING)
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, f"{item.name}-{key[:16]}.npz")
+    spec = {
+        "blend": rig.blend,
+        "mesh_name": rig.mesh.name,
+        "deformers": [d.to_dict() for d in rig.deformers],
+        "colors": rig.colors,
+        "hidden": rig.hidden,
+        "locked": rig.locked,
+    }
+    buf = io.BytesIO()
+    np.savez(buf, vertices=rig.mesh.vertices, faces=rig.mesh.faces, spec=np.array(json.dumps(spec)))
+    _atomic_bytes(path, buf.getvalue())
+    return path
+
+
+def _load_stage(path: str) -> Rig:
+    from .deformer import Deformer
+    from .mesh import Mesh
+    from .rig import Rig
+
+    with np.load(path, allow_pickle=False) as z:
+        vertices, faces, spec = z["vertices"], z["faces"], json.loads(str(z["spec"]))
+    rig = Rig(Mesh(vertices, faces, name=spec["mesh_name"]), blend=spec["blend"])
+    for d, c, h, lk in zip(spec["deformers"], spec["colors"], spec["hidden"], spec["locked"], strict=True):
+        rig.add(Deformer.from_dict(d), color=c, hidden=h, locked=lk)
+    rig.clear_history()
+    return rig
+
+
+def weigh_deformer(staging: str, index: int) -> np.ndarray:
+    """One deformer's weights on a staged rig: (n_vertices,) float64 (a Dask task)."""
+    rig = _load_stage(staging)
+    return rig.deformer_weights(index)
+
+
+def finish_split(
+    item: dict[str, Any], staging: str, key: str, t0_seconds: float, *weights: np.ndarray
+) -> dict[str, Any]:
+    """Blend the per-deformer weights of a staged rig, write the exports and the manifest (a Dask task)."""
+    it = BakeItem.from_dict(item)
+    t0 = time.perf_counter()
+    try:
+        rig = _load_stage(staging)
+        if len(weights) != len(rig):
+            raise FalloffError(f"{len(weights)} weight columns for {len(rig)} deformers")
+        for d, w in zip(rig.deformers, weights, strict=True):
+            w = np.asarray(w, dtype=np.float64)
+            if w.shape != (rig.mesh.n_vertices,):
+                raise FalloffError(f"deformer {d.name!r}: {w.shape} weights for {rig.mesh.n_vertices} vertices")
+            rig._seed(d, d.fingerprint(), w)  # no public way to install computed weights on a Rig
+        files = _write_outputs(it, rig)
+        _write_manifest(it, key, rig, t0_seconds + _since(t0))
+        with contextlib.suppress(OSError):
+            os.unlink(staging)
+        with contextlib.suppress(OSError):
+            os.rmdir(os.path.dirname(staging))  # only when empty: other items may still be staged
+        return BakeResult(
+            it.project,
+            it.name,
+            "baked",
+            files,
+            seconds=t0_seconds + _since(t0),
+            key=key,
+            n_vertices=rig.mesh.n_vertices,
+            n_deformers=len(rig),
+            tasks=len(rig) + 2,
+        ).to_dict()
+    except Exception as exc:
+        return _failed(it, exc, t0).to_dict()
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+class Progress:
+    """A one-line progress bar on stderr: done, failed and remaining items, and elapsed time.
+
+    On a terminal the line is redrawn in place; otherwise (a log file, CI) one line is printed
+    per finished item. ``enabled=False`` prints nothing.
+    """
+
+    def __init__(self, total: int, *, stream: TextIO | None = None, enabled: bool = True, width: int = 24) -> None:
+        self.total = total
+        self.done = 0
+        self.failed = 0
+        self.skipped = 0
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.width = width
+        self.t0 = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._drawn = False
+
+    @property
+    def remaining(self) -> int:
+        return self.total - self.done - self.failed
+
+    def line(self) -> str:
+        finished = self.done + self.failed
+        fill = int(round(self.width * finished / self.total)) if self.total else self.width
+        bar = "#" * fill + "-" * (self.width - fill)
+        skipped = f" ({self.skipped} current)" if self.skipped else ""
+        return (
+            f"bake [{bar}] {finished}/{self.total}  done {self.done}{skipped}  failed {self.failed}  "
+            f"remaining {self.remaining}  {time.perf_counter() - self.t0:.1f}s"
+        )
+
+    def start(self) -> None:
+        if self.enabled and self.tty:
+            self._write("\r" + self.line())
+
+    def update(self, result: BakeResult) -> None:
+        if result.status == "failed":
+            self.failed += 1
+        else:
+            self.done += 1
+            self.skipped += result.status == "skipped"
+        if not self.enabled:
+            return
+        if self.tty:
+            self._write("\r\x1b[2K" + self.line())
+        else:
+            self._write(f"{self.line()}  {result.status}: {result.name}\n")
+
+    def close(self) -> None:
+        if self.enabled and self.tty and self._drawn:
+            self._write("\n")
+
+    def _write(self, s: str) -> None:
+        self._drawn = True
+        self.stream.write(s)
+        self.stream.flush()
+
+
+# ------------------------------------------------------------------------------ the batch
+
+
+def bake(
+    projects: Iterable[str | os.PathLike[str]],
+    out_dir: str | os.PathLike[str],
+    formats: str | Iterable[str] = ("gltf", "npz", "maya"),
+    *,
+    target_mesh: str | os.PathLike[str] | None = None,
+    force: bool = False,
+    mode: str | None = None,
+    workers: int | None = None,
+    scheduler: Any = None,
+    split_vertices: int | None = DEFAULT_SPLIT_VERTICES,
+    progress: bool | Progress = False,
+    on_start: Callable[[str], Any] | None = None,
+) -> list[BakeResult]:
+    """Bake every project (paths or globs) into ``out_dir``; returns one result per item, in order.
+
+    Parameters
+    ----------
+    projects : iterable of path or glob
+        A glob that matches nothing, or a missing file, becomes a failed item.
+    out_dir : path
+        Created if missing.
+    formats : str or iterable of str
+        Among ``gltf`` (.glb), ``npz``, ``maya`` (.xml), ``json``, ``usd`` (.usda).
+    target_mesh : path, optional
+        Dense mesh the regions are transferred to (may contain ``{stem}``; see :func:`plan`).
+    force : bool
+        Bake every item even if its outputs are current.
+    mode : {"serial", "processes", "dask"}, optional
+        Default: ``"dask"`` when a scheduler is given (or ``DASK_SCHEDULER_ADDRESS`` is set),
+        else ``"processes"`` (``"serial"`` for a single item or ``workers=1``).
+    workers : int, optional
+        Local worker processes (default: the CPU count, at most one per item).
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``"tcp://10.0.0.5:8786"``) or a connected client.
+    split_vertices : int or None
+        With Dask: meshes with at least this many vertices get one task per deformer.
+    progress : bool or Progress
+        Show a progress bar on stderr.
+    on_start : callable, optional
+        See :func:`bake_item`; must be picklable for the parallel modes.
+
+    Returns
+    -------
+    list of BakeResult
+    """
+    paths, unmatched = expand_projects(projects)
+    items = plan(paths, out_dir, formats, target_mesh=target_mesh, force=force)
+    os.makedirs(items[0].out_dir if items else os.fspath(out_dir), exist_ok=True)
+    if scheduler is None and mode in (None, "dask"):
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if mode is None:
+        if scheduler is not None:
+            mode = "dask"
+        elif len(items) <= 1 or workers == 1:
+            mode = "serial"
+        else:
+            mode = "processes"
+    if mode not in ("serial", "processes", "dask"):
+        raise FalloffError(f"unknown bake mode {mode!r}; use 'serial', 'processes' or 'dask'")
+    if mode == "dask" and scheduler is None:
+        raise FalloffError("mode='dask' needs a scheduler address (or set DASK_SCHEDULER_ADDRESS)")
+    total = len(items) + len(unmatched)
+    bar = progress if isinstance(progress, Progress) else Progress(total, enabled=bool(progress))
+    bar.total = total
+    results: dict[int, BakeResult] = {}
+    extra = [BakeResult(p, p, "failed", error=f"FalloffError: no project file matches {p!r}") for p in unmatched]
+
+    def record(i: int, r: BakeResult) -> None:
+        results[i] = r
+        bar.update(r)
+
+    bar.start()
+    try:
+        for r in extra:
+            bar.update(r)
+        if mode == "serial":
+            for i, it in enumerate(items):
+                record(i, BakeResult.from_dict(bake_item(it, on_start)))
+        elif mode == "processes":
+            _run_processes(items, workers, on_start, record)
+        else:
+            _run_dask(items, scheduler, split_vertices, on_start, record)
+    finally:
+        bar.close()
+    return [results[i] for i in range(len(items))] + extra
+
+
+def _run_processes(
+    items: list[BakeItem],
+    workers: int | None,
+    on_start: Callable[[str], Any] | None,
+    record: Callable[[int, BakeResult], None],
+    retries: int = 1,
+) -> None:
+    """Local worker processes; items of a pool that broke (a worker died) are retried once in a new pool."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
+
+    n = max(1, min(workers or os.cpu_count() or 1, len(items)))
+    # spawn: a clean interpreter per worker (forking a process that holds numba/open3d threads can hang)
+    ctx = multiprocessing.get_context("spawn")
+    todo = list(range(len(items)))
+    attempts = dict.fromkeys(todo, 0)
+    while todo:
+        broken: list[int] = []
+        with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx) as pool:
+            futures = {pool.submit(bake_item, items[i].to_dict(), on_start): i for i in todo}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                try:
+                    record(i, BakeResult.from_dict(fut.result()))
+                except BrokenProcessPool as exc:
+                    attempts[i] += 1
+                    if attempts[i] > retries:
+                        record(
+                            i, _failed(items[i], FalloffError(f"the worker process died ({exc})"), time.perf_counter())
+                        )
+                    else:
+                        broken.append(i)
+        todo = broken
+
+
+def _run_dask(
+    items: list[BakeItem],
+    scheduler: Any,
+    split_vertices: int | None,
+    on_start: Callable[[str], Any] | None,
+    record: Callable[[int, BakeResult], None],
+) -> None:
+    """One task per item on a Dask distributed scheduler; large meshes fan out per deformer."""
+    import uuid
+
+    from distributed import Client, as_completed
+
+    own = not hasattr(scheduler, "submit")
+    client = Client(scheduler) if own else scheduler
+    batch = uuid.uuid4().hex[:10]
+    try:
+        kinds: dict[str, tuple[int, str]] = {}
+        keep = []  # hold every future until the batch ends, so Dask keeps what the finish tasks need
+        queue = as_completed()
+        for i, it in enumerate(items):
+            fut = client.submit(bake_item, it.to_dict(), on_start, split_vertices, key=f"falloff-bake-{batch}-{i}")
+            kinds[fut.key] = (i, "item")
+            keep.append(fut)
+            queue.add(fut)
+        for fut in queue:
+            i, kind = kinds[fut.key]
+            it = items[i]
+            try:
+                out = fut.result()
+            except Exception as exc:  # KilledWorker after too many deaths, or a lost scheduler
+                record(i, _failed(it, exc, time.perf_counter()))
+                continue
+            if kind == "item" and out.get("status") == "split":
+                staging, k, key = out["staging"], int(out["n_deformers"]), out["key"]
+                cols = [
+                    client.submit(weigh_deformer, staging, j, key=f"falloff-weigh-{batch}-{i}-{j}") for j in range(k)
+                ]
+                fin = client.submit(
+                    finish_split,
+                    it.to_dict(),
+                    staging,
+                    key,
+                    float(out["seconds"]),
+                    *cols,
+                    key=f"falloff-finish-{batch}-{i}",
+                )
+                kinds[fin.key] = (i, "finish")
+                keep.extend([*cols, fin])
+                queue.add(fin)
+                continue
+            record(i, BakeResult.from_dict(out))
+    finally:
+        if own:
+            client.close()
+
+
+# ------------------------------------------------------------------------------ summary
+
+
+def summary_table(results: Sequence[BakeResult], *, width: int = 70) -> str:
+    """A plain-text table (item, status, vertices, deformers, seconds, outputs), then each failure's full error."""
+    head = ("project", "status", "vertices", "deformers", "seconds", "error / outputs")
+    rows = []
+    for r in results:
+        note = r.error or (", ".join(os.path.basename(o) for o in r.outputs) if r.outputs else "")
+        if len(note) > width:
+            note = note[: width - 3] + "..."
+        rows.append(
+            (
+                r.name,
+                r.status + (f" ({r.tasks} tasks)" if r.tasks > 1 else ""),
+                "" if r.n_vertices is None else f"{r.n_vertices:,}",
+                "" if r.n_deformers is None else str(r.n_deformers),
+                f"{r.seconds:.2f}",
+                note,
+            )
+        )
+    widths = [max(len(h), *(len(row[c]) for row in rows)) if rows else len(h) for c, h in enumerate(head)]
+    right = {2, 3, 4}
+
+    def fmt(row: Sequence[str]) -> str:
+        return "  ".join(
+            s.rjust(w) if c in right else s.ljust(w) for c, (s, w) in enumerate(zip(row, widths, strict=True))
+        ).rstrip()
+
+    n = {s: sum(r.status == s for r in results) for s in ("baked", "skipped", "failed")}
+    lines = [fmt(head), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)]
+    lines.append(f"{len(results)} items: {n['baked']} baked, {n['skipped']} current (skipped), {n['failed']} failed")
+    failed = [r for r in results if r.status == "failed"]
+    if failed:
+        lines.append("failed:")
+        lines += [f"  {r.project}: {r.error}" for r in failed]
+    return "\n".join(lines)

@@ -1,0 +1,130 @@
+"""The ``falloff`` command line: ``falloff bake`` (batch export of project files) and ``falloff demo``.
+
+::
+
+    falloff bake assets/*.falloff --out baked/ --format gltf,npz,maya
+    falloff bake 'lib/**/*.falloff' --out baked/ --scheduler tcp://10.0.0.5:8786
+    falloff bake face.falloff --out baked/ --target-mesh face_1M.obj      # paint light, bake dense
+    falloff bake 'proxy/*.falloff' --out baked/ --target-mesh 'dense/{stem}.obj'
+
+The exit status is 0 when every item was baked or already current, 1 when any failed, 2 for a
+usage error. A progress bar (done / failed / remaining) goes to stderr, the summary table to
+stdout. See :mod:`falloff.engine.bake` for what is written and how a rerun resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+
+__all__ = ["build_parser", "main"]
+
+
+def _positive(s: str) -> int:
+    try:
+        v = int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {s!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"expected at least 1, got {v}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``falloff`` command."""
+    from .bake import DEFAULT_SPLIT_VERTICES, FORMATS
+
+    p = argparse.ArgumentParser(prog="falloff", description="Focal/falloff deformation weights.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    b = sub.add_parser(
+        "bake",
+        help="recompute and export the weights of project files",
+        description="Recompute every deformer's weights and blend of each project file and write the exports. "
+        "Reruns skip items whose inputs have not changed.",
+    )
+    b.add_argument("projects", nargs="+", metavar="PROJECT", help="project files or globs (quote ** globs)")
+    b.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder (created if missing)")
+    b.add_argument(
+        "--format",
+        "-f",
+        default="gltf,npz,maya",
+        metavar="LIST",
+        help=f"comma-separated formats among {','.join(FORMATS)} (default: gltf,npz,maya)",
+    )
+    b.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        default=None,
+        help="Dask distributed scheduler address (default: $DASK_SCHEDULER_ADDRESS, else local processes)",
+    )
+    b.add_argument("--local", action="store_true", help="ignore DASK_SCHEDULER_ADDRESS and bake on this machine")
+    b.add_argument("--workers", "-j", type=_positive, default=None, metavar="N", help="local worker processes")
+    b.add_argument(
+        "--target-mesh",
+        metavar="PATH",
+        default=None,
+        help="dense mesh to transfer the painted regions to before baking; {stem} is replaced by each project's stem",
+    )
+    b.add_argument("--force", action="store_true", help="bake every item even if its outputs are current")
+    b.add_argument(
+        "--split-vertices",
+        type=_positive,
+        default=DEFAULT_SPLIT_VERTICES,
+        metavar="N",
+        help=f"on Dask, one task per deformer for meshes of N+ vertices (default {DEFAULT_SPLIT_VERTICES})",
+    )
+    b.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    sub.add_parser("demo", help="print weights on the shipped cow")
+    return p
+
+
+def _bake(args: argparse.Namespace) -> int:
+    from .bake import bake, summary_table
+    from .errors import FalloffError
+
+    scheduler = args.scheduler
+    if scheduler is None and not args.local:
+        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
+    if args.local:
+        scheduler = None
+    mode = "dask" if scheduler else ("serial" if args.workers == 1 else None)
+    if mode is None:
+        mode = "processes"
+    try:
+        results = bake(
+            args.projects,
+            args.out,
+            args.format,
+            target_mesh=args.target_mesh,
+            force=args.force,
+            mode=mode,
+            workers=args.workers,
+            scheduler=scheduler,
+            split_vertices=args.split_vertices,
+            progress=not args.quiet,
+        )
+    except FalloffError as exc:
+        print(f"falloff bake: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an unreachable scheduler or an unwritable output folder
+        print(f"falloff bake: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    print(summary_table(results))
+    return 1 if any(r.status == "failed" for r in results) else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``falloff`` console script; returns the exit status."""
+    args = build_parser().parse_args(argv)
+    if args.command == "demo":
+        from .demo import main as demo
+
+        demo()
+        return 0
+    return _bake(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
