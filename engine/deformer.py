@@ -25,8 +25,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .distance import check_metric, distances_at
+from .distance import check_metric, distances_at_pair
 from .errors import ControlError, RegionError
+from .fmm import FOCAL, UNAFFECTED
 from .regions import Regions, as_indices, resolve_regions
 from .warp import Warp
 
@@ -309,22 +310,56 @@ class Deformer:
 
     def _distances(self, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray]:
         """Regions and (D_focal, D_falloff) on the falloff vertices, cached per mesh and regions."""
+        pos = self.control_position
         key = (
-            mesh.uid,
-            self.metric,
-            self.focal.tobytes(),
-            self.falloff.tobytes(),
-            None if self.control_position is None else self.control_position.tobytes(),
+            mesh.uid, self.metric, self.focal.tobytes(), self.falloff.tobytes(),
+            None if pos is None else pos.tobytes(),
         )
         if self._cache.get("key") == key:
             return self._cache["regions"], self._cache["d_focal"], self._cache["d_falloff"]
         self._check_against(mesh)
-        regions = resolve_regions(mesh, self.focal, self.falloff, metric=self.metric, position=self.control_position)
+        regions = resolve_regions(mesh, self.focal, self.falloff, metric=self.metric, position=pos)
         fo = np.flatnonzero(regions.falloff)
-        d_fc = distances_at(mesh, np.flatnonzero(regions.focal_boundary), fo, self.metric)
-        d_fo = distances_at(mesh, np.flatnonzero(regions.falloff_boundary), fo, self.metric)
-        self._cache = {"key": key, "regions": regions, "d_focal": d_fc, "d_falloff": d_fo}
+        painted = (self.focal, fo)
+        jobs = {}
+        # Each front stays out of its own region's interior: a shortest path to a boundary never
+        # crosses the region behind it. Fields already marched while inferring are reused.
+        for name, mask, blocked in (
+            ("focal", regions.focal_boundary, FOCAL),
+            ("falloff", regions.falloff_boundary, UNAFFECTED),
+        ):
+            if name not in regions.fields:
+                jobs[name] = {"sources": np.flatnonzero(mask), "targets": fo, "metric": self.metric,
+                              "regions": painted, "blocked": blocked}
+        results = dict(zip(jobs, distances_at_pair(mesh, list(jobs.values())), strict=True))
+        for name, full in regions.fields.items():
+            results[name] = full[fo]
+        d_fc, d_fo = results["focal"], results["falloff"]
+        self._cache = {"key": key, "regions": regions, "d_focal": d_fc, "d_falloff": d_fo, "fo": fo}
         return regions, d_fc, d_fo
+
+    @staticmethod
+    def _ratio(d_fc: np.ndarray, d_fo: np.ndarray) -> np.ndarray:
+        """W = D_falloff / (D_focal + D_falloff), with its limits where a front is missing."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = d_fo / (d_fc + d_fo)
+        # Reached by the focal front only -> 1; by neither -> 0; on the focal stand-in -> 1. Never NaN.
+        w[np.isinf(d_fo) & np.isfinite(d_fc)] = 1.0
+        w[np.isinf(d_fc) & np.isinf(d_fo)] = 0.0
+        w[d_fc == 0.0] = 1.0
+        w[np.isnan(w)] = 0.0
+        return w
+
+    def _finish(self, out: np.ndarray) -> np.ndarray:
+        """Apply the corrections (offsets, then overrides) and clamp to [0, 1], in place."""
+        i, v = self._offsets
+        if len(i):
+            out[i] += v
+        i, v = self._overrides
+        if len(i):
+            out[i] = v
+        np.clip(out, 0.0, 1.0, out=out)
+        return out
 
     def evaluate(self, mesh: Mesh) -> Evaluation:
         """All intermediate quantities of :meth:`weights` (distances, raw and warped W).
@@ -340,28 +375,14 @@ class Deformer:
         regions, d_fc, d_fo = self._distances(mesh)
         n = mesh.n_vertices
         fo = np.flatnonzero(regions.falloff)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            w = d_fo / (d_fc + d_fo)
-        # Limits of the ratio where a front is missing: reached by the focal front only -> 1,
-        # by neither -> 0; on the focal boundary stand-in -> 1. Never NaN.
-        w = np.where(np.isinf(d_fo) & np.isfinite(d_fc), 1.0, w)
-        w = np.where(np.isinf(d_fc) & np.isinf(d_fo), 0.0, w)
-        w = np.where(d_fc == 0.0, 1.0, w)
-        w = np.where(np.isnan(w), 0.0, w)
         raw = np.zeros(n)
         raw[regions.focal] = 1.0
-        raw[fo] = w
+        raw[fo] = self._ratio(d_fc, d_fo)
         warped = np.asarray(self.warp(raw), dtype=np.float64)
         out = np.zeros(n)
         out[regions.focal] = self._max
         out[fo] = self._min + (self._max - self._min) * warped[fo]
-        i, v = self._offsets
-        if len(i):
-            out[i] += v
-        i, v = self._overrides
-        if len(i):
-            out[i] = v
-        np.clip(out, 0.0, 1.0, out=out)
+        self._finish(out)
         d_focal = np.full(n, np.nan)
         d_falloff = np.full(n, np.nan)
         d_focal[regions.focal] = 0.0
@@ -382,7 +403,14 @@ class Deformer:
         (n,) float64
             In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
         """
-        return self.evaluate(mesh).weights
+        regions, d_fc, d_fo = self._distances(mesh)
+        # Only the painted vertices are touched: the cost of an edit stays with its region.
+        out = np.zeros(mesh.n_vertices)
+        out[self.focal] = self._max
+        fo = self._cache["fo"]
+        w = np.asarray(self.warp(self._ratio(d_fc, d_fo)), dtype=np.float64)
+        out[fo] = self._min + (self._max - self._min) * w
+        return self._finish(out)
 
     # ------------------------------------------------------------------ identity and saving
     def fingerprint(self) -> str:

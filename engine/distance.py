@@ -14,6 +14,7 @@ component), and can stop early: once given target vertices are settled, or past 
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -77,6 +78,15 @@ def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
     return np.linalg.norm(p - closest, axis=-1)
 
 
+def _edges_within(mesh: Mesh, idx: np.ndarray) -> np.ndarray:
+    """(k, 2) mesh edges whose both ends are in ``idx``, found in O(degree of idx)."""
+    rows, cols = mesh.neighbors_of(idx)
+    inside = np.zeros(mesh.n_vertices, dtype=bool)
+    inside[idx] = True
+    keep = inside[cols] & (rows < cols)
+    return np.stack([rows[keep], cols[keep]], axis=1)
+
+
 def space_distance(mesh: Mesh, sources: np.ndarray, points: np.ndarray, segments: bool = True) -> np.ndarray:
     """Straight-line distance from ``points`` (k, 3) to the source vertices and, with ``segments``,
     to the mesh edges joining two source vertices (the boundary polyline). Exact."""
@@ -86,10 +96,7 @@ def space_distance(mesh: Mesh, sources: np.ndarray, points: np.ndarray, segments
     best, _ = cKDTree(V[sources]).query(points)
     if not segments or mesh.n_faces == 0:
         return best
-    inside = np.zeros(mesh.n_vertices, dtype=bool)
-    inside[sources] = True
-    e = mesh.edges
-    seg = e[inside[e[:, 0]] & inside[e[:, 1]]]
+    seg = _edges_within(mesh, np.asarray(sources, dtype=np.int64))
     if len(seg) == 0:
         return best
     A, B = V[seg[:, 0]], V[seg[:, 1]]
@@ -114,6 +121,18 @@ def space_distance(mesh: Mesh, sources: np.ndarray, points: np.ndarray, segments
     return best
 
 
+_POOL: ThreadPoolExecutor | None = None
+# Below this many targets a front takes well under a millisecond: a second thread costs more than it saves.
+_PARALLEL_TARGETS = 2000
+
+
+def _pool() -> ThreadPoolExecutor:
+    global _POOL
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="falloff-front")
+    return _POOL
+
+
 def distances_at(
     mesh: Mesh,
     sources: np.ndarray,
@@ -121,36 +140,58 @@ def distances_at(
     metric: str,
     *,
     limit: float | None = None,
+    regions: tuple[np.ndarray, np.ndarray] | None = None,
+    blocked: int = -1,
 ) -> np.ndarray:
     """Distances from ``sources`` to each of ``targets`` only (the weights' hot path).
 
     For "edges" and "surface" the front stops once every target is settled, so the cost grows
-    with the region, not the mesh.
+    with the region, not the mesh. ``regions``/``blocked`` keep the front out of the interior
+    of its own source region (see :meth:`falloff.engine.fmm.Marcher.sparse`).
     """
     metric = check_metric(metric, mesh)
     targets = np.asarray(targets, dtype=np.int64)
+    sources = np.asarray(sources, dtype=np.int64)
     lim = np.inf if limit is None else float(limit)
-    if len(targets) == 0:
-        return np.zeros(0)
-    if len(sources) == 0:
-        return np.full(len(targets), np.inf)
+    out = np.full(len(targets), np.inf)
+    if len(targets) == 0 or len(sources) == 0:
+        return out
     if metric == "space":
         d = space_distance(mesh, sources, mesh.vertices[targets])
         d[d > lim] = np.inf
         return d
+    # Targets on components no source reaches stay +inf: leaving them out keeps the front from
+    # sweeping the whole reachable mesh looking for them.
+    labels = mesh.components
+    reach = np.zeros(mesh.n_components, dtype=bool)
+    reach[labels[sources]] = True
+    live = reach[labels[targets]]
+    if not live.any():
+        return out
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
-    with mesh.lock:
-        idx, vals = solver.sparse(sources, None, targets, lim)
+    idx, vals = solver.sparse(sources, None, targets[live], lim, regions, blocked)
     # Map settled (index, distance) pairs onto the targets; targets never reached stay +inf.
-    order = np.argsort(idx)
-    idx, vals = idx[order], vals[order]
-    pos = np.searchsorted(idx, targets)
-    pos = np.minimum(pos, len(idx) - 1) if len(idx) else pos
-    out = np.full(len(targets), np.inf)
     if len(idx):
+        order = np.argsort(idx)
+        idx, vals = idx[order], vals[order]
+        pos = np.minimum(np.searchsorted(idx, targets), len(idx) - 1)
         hit = idx[pos] == targets
         out[hit] = vals[pos[hit]]
     return out
+
+
+def distances_at_pair(mesh: Mesh, jobs: list[dict[str, Any]]) -> list[np.ndarray]:
+    """Run several :func:`distances_at` queries at once (the focal and the falloff front).
+
+    Each job is a dict of :func:`distances_at` keyword arguments plus ``sources``, ``targets``,
+    ``metric``. The fronts release the GIL, so two run in parallel on two cores.
+    """
+    small = max((len(job["targets"]) for job in jobs), default=0) < _PARALLEL_TARGETS
+    if len(jobs) < 2 or small or check_metric(jobs[0]["metric"]) == "space":
+        return [distances_at(mesh, **job) for job in jobs]
+    futures = [_pool().submit(distances_at, mesh, **job) for job in jobs[1:]]
+    first = distances_at(mesh, **jobs[0])
+    return [first, *(f.result() for f in futures)]
 
 
 def distance_field(
@@ -206,5 +247,4 @@ def distance_field(
         d[d > lim] = np.inf
         return d
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
-    with mesh.lock:
-        return solver.field(src, d0, lim)
+    return solver.field(src, d0, lim)

@@ -17,6 +17,8 @@ its work arrays between queries and resets only the entries a query touched.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numba import njit
 
@@ -24,28 +26,20 @@ _INF = np.inf
 
 
 @njit(cache=True, inline="always")
-def _tri_update(vertices, u, p, q, dp, dq, rp, rq):
-    """Arrival time at ``u`` from the known corners ``p`` (time dp) and ``q`` (time dq).
+def _tri_update(a, c, L2, dp, dq, rp, rq):
+    """Arrival time at corner ``u`` of a triangle from its known corners ``p`` and ``q``.
 
-    ``rp``, ``rq`` are the corners' front radii: the distance to their virtual point source
-    (+inf for a straight front, as next to a boundary polyline). Two round fronts give a
-    point-source update: the source is unfolded into the triangle's plane, exact on flat
-    geometry. Otherwise the plane-wave update (Kimmel-Sethian), exact for straight fronts.
+    ``a = |p - u|^2``, ``c = |q - u|^2``, ``L2 = |p - q|^2``; ``dp``, ``dq`` the corners' times;
+    ``rp``, ``rq`` their front radii: the distance to their virtual point source (+inf for a
+    straight front, as next to a boundary polyline). Two round fronts give a point-source
+    update: the source is unfolded into the triangle's plane, exact on flat geometry. Otherwise
+    the plane-wave update (Kimmel-Sethian), exact for straight fronts.
     Returns (distance, radius); (inf, inf) when the wave does not cross the triangle.
     """
-    e1x = vertices[p, 0] - vertices[u, 0]
-    e1y = vertices[p, 1] - vertices[u, 1]
-    e1z = vertices[p, 2] - vertices[u, 2]
-    e2x = vertices[q, 0] - vertices[u, 0]
-    e2y = vertices[q, 1] - vertices[u, 1]
-    e2z = vertices[q, 2] - vertices[u, 2]
-    a = e1x * e1x + e1y * e1y + e1z * e1z
-    b = e1x * e2x + e1y * e2y + e1z * e2z
-    c = e2x * e2x + e2y * e2y + e2z * e2z
+    b = 0.5 * (a + c - L2)
     det = a * c - b * b
     if det <= 1e-12 * a * c:
         return _INF, _INF
-    L2 = a + c - 2.0 * b
     if rp < _INF and rq < _INF:
         # The front's offset from its point source (0 for a real point source).
         off = 0.5 * ((dp - rp) + (dq - rq))
@@ -118,14 +112,14 @@ def _sift_down(keys, vals, size):
     vals[i] = v
 
 
-@njit(cache=True)
-def _march(vertices, faces, vf_ptr, vf_idx, sources, source_d, dist, rad, state, target, n_targets, limit):
+@njit(cache=True, nogil=True)
+def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
     """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
 
     ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
     once ``n_targets`` of them are settled (pass 0 to run to ``limit`` or to the end).
     """
-    n = vertices.shape[0]
+    n = len(vf_ptr) - 1
     cap = max(64, 4 * len(sources) + 64)
     keys = np.empty(cap, dtype=np.float64)
     vals = np.empty(cap, dtype=np.int64)
@@ -158,10 +152,9 @@ def _march(vertices, faces, vf_ptr, vf_idx, sources, source_d, dist, rad, state,
         v = sources[s]
         if dist[v] != 0.0:
             continue
-        for fi in range(vf_ptr[v], vf_ptr[v + 1]):
-            f = vf_idx[fi]
-            for k in range(3):
-                o = faces[f, k]
+        for j in range(vf_ptr[v], vf_ptr[v + 1]):
+            for k in range(2):
+                o = other[j, k]
                 if o != v and state[o] == 1 and dist[o] == 0.0:
                     rad[v] = _INF
     remaining = n_targets
@@ -182,30 +175,30 @@ def _march(vertices, faces, vf_ptr, vf_idx, sources, source_d, dist, rad, state,
             remaining -= 1
             if n_targets > 0 and remaining == 0:
                 break
-        for fi in range(vf_ptr[v], vf_ptr[v + 1]):
-            f = vf_idx[fi]
-            for k in range(3):
-                u = faces[f, k]
-                if u == v or state[u] == 2:
+        for j in range(vf_ptr[v], vf_ptr[v + 1]):
+            for side in range(2):
+                if side == 0:
+                    u = other[j, 0]
+                    w = other[j, 1]
+                    a = sq[j, 0]  # |v - u|^2
+                    c = sq[j, 2]  # |w - u|^2
+                else:
+                    u = other[j, 1]
+                    w = other[j, 0]
+                    a = sq[j, 1]
+                    c = sq[j, 2]
+                if u == v or state[u] == 2 or (state[u] == 0 and code[u] == blocked):
                     continue
-                # w: the face's third vertex (neither u nor v)
-                w = faces[f, 0]
-                if w == u or w == v:
-                    w = faces[f, 1]
-                    if w == u or w == v:
-                        w = faces[f, 2]
-                dx = vertices[u, 0] - vertices[v, 0]
-                dy = vertices[u, 1] - vertices[v, 1]
-                dz = vertices[u, 2] - vertices[v, 2]
-                step = np.sqrt(dx * dx + dy * dy + dz * dz)
+                step = np.sqrt(a)
                 cand = d + step
                 crad = rad[v] + step
                 if w != u and w != v and state[w] == 2:
+                    L2 = sq[j, 1] if side == 0 else sq[j, 0]  # |v - w|^2
                     if d == 0.0 and dist[w] == 0.0:
                         # Both corners on the source set: a boundary segment, a straight front.
-                        t, tr = _tri_update(vertices, u, v, w, 0.0, 0.0, _INF, _INF)
+                        t, tr = _tri_update(a, c, L2, 0.0, 0.0, _INF, _INF)
                     else:
-                        t, tr = _tri_update(vertices, u, v, w, d, dist[w], rad[v], rad[w])
+                        t, tr = _tri_update(a, c, L2, d, dist[w], rad[v], rad[w])
                     if t <= cand * (1.0 + 1e-12):  # on a tie the straighter front is the truer one
                         cand = t
                         crad = tr
@@ -239,8 +232,28 @@ def _march(vertices, faces, vf_ptr, vf_idx, sources, source_d, dist, rad, state,
     return touched[:out], n
 
 
+class _Workspace:
+    """Per-query work arrays, reset after each query in O(touched)."""
+
+    __slots__ = ("dist", "rad", "state", "target", "code")
+
+    def __init__(self, n: int) -> None:
+        self.dist = np.full(n, np.inf)
+        self.rad = np.full(n, np.inf)
+        self.state = np.zeros(n, dtype=np.int8)
+        self.target = np.zeros(n, dtype=np.bool_)
+        self.code = np.zeros(n, dtype=np.int8)
+
+
+#: Region codes for ``blocked``: a front never enters the interior of its own source region.
+UNAFFECTED, FALLOFF, FOCAL = 0, 1, 2
+
+
 class Marcher:
     """A reusable surface-distance solver for one mesh (build once, query fast).
+
+    Queries may run from several threads at once (the march releases the GIL); each takes a
+    work-array set from a pool, so two fronts (focal and falloff) run in parallel.
 
     Parameters
     ----------
@@ -251,20 +264,40 @@ class Marcher:
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray]):
-        self._v = np.ascontiguousarray(vertices, dtype=np.float64)
-        self._f = np.ascontiguousarray(faces, dtype=np.int64)
-        self._ptr, self._idx = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
-        n = len(self._v)
-        self._dist = np.full(n, np.inf)
-        self._rad = np.full(n, np.inf)
-        self._state = np.zeros(n, dtype=np.int8)
-        self._target = np.zeros(n, dtype=np.bool_)
+        V = np.ascontiguousarray(vertices, dtype=np.float64)
+        f = np.ascontiguousarray(faces, dtype=np.int64)
+        ptr, fid = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
+        # Per incidence (vertex v in face f): the other two corners and the three squared edge
+        # lengths |v-o1|^2, |v-o2|^2, |o1-o2|^2, so the march does arithmetic, not geometry.
+        owner = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+        tri = f[fid]
+        corner = np.argmax(tri == owner[:, None], axis=1)
+        o1 = tri[np.arange(len(tri)), (corner + 1) % 3]
+        o2 = tri[np.arange(len(tri)), (corner + 2) % 3]
+        self._other = np.ascontiguousarray(np.stack([o1, o2], axis=1))
+        self._sq = np.ascontiguousarray(np.stack([
+            ((V[owner] - V[o1]) ** 2).sum(axis=1),
+            ((V[owner] - V[o2]) ** 2).sum(axis=1),
+            ((V[o1] - V[o2]) ** 2).sum(axis=1),
+        ], axis=1))
+        self._ptr = ptr
+        self._n = len(V)
+        self._pool: list[_Workspace] = [_Workspace(self._n)]
+        self._pool_lock = threading.Lock()
 
-    def _run(self, src, d0, n_t, limit):
+    def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
         return _march(
-            self._v, self._f, self._ptr, self._idx, src, d0,
-            self._dist, self._rad, self._state, self._target, n_t, limit,
+            self._ptr, self._other, self._sq, src, d0,
+            ws.dist, ws.rad, ws.state, ws.target, n_t, limit, ws.code, blocked,
         )
+
+    def _take(self) -> _Workspace:
+        with self._pool_lock:
+            return self._pool.pop() if self._pool else _Workspace(self._n)
+
+    def _give(self, ws: _Workspace) -> None:
+        with self._pool_lock:
+            self._pool.append(ws)
 
     def sparse(
         self,
@@ -272,6 +305,8 @@ class Marcher:
         initial: np.ndarray | None = None,
         targets: np.ndarray | None = None,
         limit: float = np.inf,
+        regions: tuple[np.ndarray, np.ndarray] | None = None,
+        blocked: int = -1,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Distances from ``sources`` to the vertices the front settled.
 
@@ -285,6 +320,12 @@ class Marcher:
             Stop once all of these are settled (default: run until ``limit`` or the end).
         limit : float
             Stop once the front passes this distance.
+        regions : (focal indices, falloff indices), optional
+            With ``blocked``: the region the front must not enter (apart from its sources).
+        blocked : int
+            ``FOCAL`` or ``UNAFFECTED`` (every vertex in neither index set), or -1 for none.
+            A shortest path to a region's boundary never crosses that region's interior, so
+            the front skips it and its cost stays with the falloff region.
 
         Returns
         -------
@@ -294,32 +335,42 @@ class Marcher:
         """
         src = np.ascontiguousarray(sources, dtype=np.int64)
         d0 = np.zeros(len(src)) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
-        n_t = 0
-        if targets is not None and len(targets):
-            tg = np.unique(np.asarray(targets, dtype=np.int64))
-            self._target[tg] = True
-            n_t = len(tg)
+        ws = self._take()
+        tg = None
         try:
-            idx, _ = self._run(src, d0, n_t, float(limit))
-            vals = self._dist[idx].copy()
+            n_t = 0
+            if targets is not None and len(targets):
+                tg = np.unique(np.asarray(targets, dtype=np.int64))
+                ws.target[tg] = True
+                n_t = len(tg)
+            if regions is not None:
+                # code: FOCAL / FALLOFF on the painted sets, UNAFFECTED (0) everywhere else
+                ws.code[regions[0]] = FOCAL
+                ws.code[regions[1]] = FALLOFF
+            idx, _ = self._run(ws, src, d0, n_t, float(limit), blocked if regions is not None else -1)
+            vals = ws.dist[idx].copy()
+            # Reset only what this query touched, so the next one starts clean in O(touched).
+            ws.dist[idx] = np.inf
+            ws.state[idx] = 0
         finally:
-            if n_t:
-                self._target[tg] = False
-        # Reset only what this query touched, so the next one starts clean in O(touched).
-        self._dist[idx] = np.inf
-        self._state[idx] = 0
+            if tg is not None:
+                ws.target[tg] = False
+            if regions is not None:
+                ws.code[regions[0]] = 0
+                ws.code[regions[1]] = 0
+            self._give(ws)
         return idx.copy(), vals
 
     def field(self, sources: np.ndarray, initial: np.ndarray | None = None, limit: float = np.inf) -> np.ndarray:
         """(n,) distances from ``sources`` to every vertex (+inf where unreached)."""
         idx, vals = self.sparse(sources, initial, None, limit)
-        out = np.full(len(self._v), np.inf)
+        out = np.full(self._n, np.inf)
         out[idx] = vals
         return out
 
 
-@njit(cache=True)
-def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit):
+@njit(cache=True, nogil=True)
+def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit, code, blocked):
     """Multi-source Dijkstra over a CSR graph with the same stop rules and workspace as ``_march``."""
     n = len(indptr) - 1
     cap = max(64, 4 * len(sources) + 64)
@@ -367,7 +418,7 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
                 break
         for j in range(indptr[v], indptr[v + 1]):
             u = indices[j]
-            if state[u] == 2:
+            if state[u] == 2 or (state[u] == 0 and code[u] == blocked):
                 continue
             cand = d + weights[j]
             if cand < dist[u]:
@@ -406,14 +457,12 @@ class EdgeMarcher(Marcher):
         self._indptr = np.ascontiguousarray(g.indptr, dtype=np.int64)
         self._indices = np.ascontiguousarray(g.indices, dtype=np.int64)
         self._weights = np.ascontiguousarray(g.data, dtype=np.float64)
-        n = g.shape[0]
-        self._v = np.zeros((n, 3))
-        self._dist = np.full(n, np.inf)
-        self._rad = np.full(n, np.inf)
-        self._state = np.zeros(n, dtype=np.int8)
-        self._target = np.zeros(n, dtype=np.bool_)
+        self._n = g.shape[0]
+        self._pool = [_Workspace(self._n)]
+        self._pool_lock = threading.Lock()
 
-    def _run(self, src, d0, n_t, limit):
+    def _run(self, ws, src, d0, n_t, limit, blocked):
         return _dijkstra(
-            self._indptr, self._indices, self._weights, src, d0, self._dist, self._state, self._target, n_t, limit
+            self._indptr, self._indices, self._weights, src, d0,
+            ws.dist, ws.state, ws.target, n_t, limit, ws.code, blocked,
         )

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import threading
 import warnings
 from functools import cached_property
 from importlib import resources
@@ -123,7 +122,6 @@ class Mesh:
         self._faces = f
         self.name = name or "mesh"
         self.source: str | None = None
-        self._lock = threading.RLock()
         self.uid = next(_UIDS)  # identifies this mesh in caches (ids of dead objects get reused)
         if len(self.degenerate_faces):
             warnings.warn(
@@ -330,6 +328,32 @@ class Mesh:
         a = self.adjacency
         return a.indices[a.indptr[i] : a.indptr[i + 1]]
 
+    def neighbors_of(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """All (vertex, neighbour) pairs for the given vertices, vectorized, in O(their degree).
+
+        Returns
+        -------
+        rows, cols : (k,) int64
+            ``cols[j]`` is a neighbour of ``rows[j]``; rows are taken from ``indices``.
+        """
+        a = self.adjacency
+        idx = np.asarray(indices, dtype=np.int64)
+        starts = a.indptr[idx]
+        counts = a.indptr[idx + 1] - starts
+        total = int(counts.sum())
+        if total == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        rows = np.repeat(idx, counts)
+        # positions starts[i] .. starts[i] + counts[i] - 1 for each i, without a Python loop
+        offsets = np.repeat(starts - np.cumsum(np.r_[0, counts[:-1]]), counts)
+        cols = a.indices[offsets + np.arange(total)].astype(np.int64)
+        return rows, cols
+
+    @cached_property
+    def component_sizes(self) -> np.ndarray:
+        """(n_components,) number of vertices in each connected component."""
+        return np.bincount(self.components, minlength=self.n_components)
+
     @cached_property
     def _components(self) -> tuple[int, np.ndarray]:
         return connected_components(self.adjacency, directed=False)
@@ -392,11 +416,6 @@ class Mesh:
         from .fmm import EdgeMarcher
 
         return EdgeMarcher(self.graph)
-
-    @property
-    def lock(self) -> threading.RLock:
-        """Serializes queries that share this mesh's work arrays (the widget computes in a thread)."""
-        return self._lock
 
     def check(self) -> dict[str, int]:
         """Count the problems a user should know about (uses open3d's manifold checks).

@@ -90,6 +90,9 @@ class Regions:
         Sources of D_falloff (painted falloff boundary, or the inferred stand-in).
     inferred : dict
         Per component label, what was inferred there: "focal", "unaffected" or "both".
+    fields : dict
+        Whole-mesh distance fields computed while inferring ("focal" or "falloff"), from exactly
+        the final boundary of that name, so the weights need not march them again.
     """
 
     focal: np.ndarray
@@ -98,6 +101,7 @@ class Regions:
     focal_boundary: np.ndarray
     falloff_boundary: np.ndarray
     inferred: dict[int, str] = field(default_factory=dict)
+    fields: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def inferred_kinds(self) -> set[str]:
@@ -105,13 +109,20 @@ class Regions:
         return set(self.inferred.values())
 
 
+def _boundary_of(mesh: Mesh, idx: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """Indices among ``idx`` with at least one neighbour where the (n,) mask ``other`` holds.
+
+    Works in O(degree of idx): an edit's cost stays with the painted area.
+    """
+    rows, cols = mesh.neighbors_of(idx)
+    return np.unique(rows[other[cols]])
+
+
 def _boundary(mesh: Mesh, inside: np.ndarray, other: np.ndarray) -> np.ndarray:
-    """Vertices of ``inside`` that have at least one neighbour in ``other``."""
-    a = mesh.adjacency
-    if a.nnz == 0:
-        return np.zeros(mesh.n_vertices, dtype=bool)
-    has = (a @ other.astype(np.int32)) > 0
-    return inside & np.asarray(has).ravel()
+    """(n,) mask of the ``inside`` vertices that have a neighbour in ``other`` (both masks)."""
+    out = np.zeros(mesh.n_vertices, dtype=bool)
+    out[_boundary_of(mesh, np.flatnonzero(inside), other)] = True
+    return out
 
 
 def _farthest(d: np.ndarray, candidates: np.ndarray, scale: float) -> np.ndarray:
@@ -152,36 +163,53 @@ def resolve_regions(
     from .distance import distance_field
 
     n = mesh.n_vertices
-    fc = as_mask(focal, n, "focal")
-    fo = as_mask(falloff, n, "falloff") & ~fc  # focal wins
+    fc_idx = as_indices(focal, n, "focal")
+    fo_idx = as_indices(falloff, n, "falloff")
+    fc = np.zeros(n, dtype=bool)
+    fc[fc_idx] = True
+    fo_idx = fo_idx[~fc[fo_idx]]  # focal wins
+    fo = np.zeros(n, dtype=bool)
+    fo[fo_idx] = True
     un = ~(fc | fo)
-    fc_b = _boundary(mesh, fc, ~fc)
-    fo_b = _boundary(mesh, un, fo)
+    fc_b = np.zeros(n, dtype=bool)
+    fo_b = np.zeros(n, dtype=bool)
+    fc_b[_boundary_of(mesh, fc_idx, ~fc)] = True
+    # the falloff boundary: unaffected neighbours of falloff vertices, found from the falloff side
+    rows, cols = mesh.neighbors_of(fo_idx)
+    fo_b[cols[un[cols]]] = True
     inferred: dict[int, str] = {}
-    if not fo.any():
-        return Regions(fc, fo, un, fc_b, fo_b, inferred)
+    fields: dict[str, np.ndarray] = {}
+    if not len(fo_idx):
+        return Regions(fc, fo, un, fc_b, fo_b, inferred, fields)
 
     labels = mesh.components
-    comps = np.unique(labels[fo])
-    has_fc = np.bincount(labels[fc], minlength=mesh.n_components) > 0
-    has_un = np.bincount(labels[un], minlength=mesh.n_components) > 0
-    # A component with focal but no focal boundary is entirely focal; with falloff in it too is impossible.
+    comps = np.unique(labels[fo_idx])
+    k = mesh.n_components
+    n_fc = np.bincount(labels[fc_idx], minlength=k)
+    n_fo = np.bincount(labels[fo_idx], minlength=k)
+    has_fc = n_fc > 0
+    has_un = mesh.component_sizes > n_fc + n_fo
     need_focal = [c for c in comps if not has_fc[c] and has_un[c]]
     need_unaff = [c for c in comps if has_fc[c] and not has_un[c]]
     need_both = [c for c in comps if not has_fc[c] and not has_un[c]]
     if need_focal:
         d = distance_field(mesh, fo_b, metric)
+        fields["falloff"] = d  # fo_b is final: D_falloff is this field
         for c in need_focal:
-            cand = np.flatnonzero(fo & (labels == c))
+            cand = fo_idx[labels[fo_idx] == c]
             fc_b[_farthest(d, cand, mesh.scale)] = True
             inferred[int(c)] = "focal"
     if need_unaff:
+        fields.pop("falloff", None)  # fo_b changes below
         d = distance_field(mesh, fc_b, metric)
         for c in need_unaff:
-            cand = np.flatnonzero(fo & (labels == c))
+            cand = fo_idx[labels[fo_idx] == c]
             fo_b[_farthest(d, cand, mesh.scale)] = True
             inferred[int(c)] = "unaffected"
+        if not need_both:
+            fields["focal"] = d  # no later change to fc_b: D_focal is this field
     if need_both:
+        fields.pop("falloff", None)
         if position is None:
             if not fc.any():
                 raise RegionError(
@@ -191,7 +219,7 @@ def resolve_regions(
             position = mesh.vertices[fc].mean(axis=0)
         p = np.asarray(position, dtype=np.float64).reshape(3)
         for c in need_both:
-            cand = np.flatnonzero(fo & (labels == c))
+            cand = fo_idx[labels[fo_idx] == c]
             nearest = cand[np.argmin(np.linalg.norm(mesh.vertices[cand] - p, axis=1))]
             fc_b[nearest] = True
             d = distance_field(mesh, [nearest], metric)
@@ -199,4 +227,6 @@ def resolve_regions(
             far = far[far != nearest]
             fo_b[far] = True
             inferred[int(c)] = "both"
-    return Regions(fc, fo, un, fc_b, fo_b, inferred)
+        if len(need_both) == 1 and not need_focal and not need_unaff and fc_b.sum() == 1:
+            fields["focal"] = d
+    return Regions(fc, fo, un, fc_b, fo_b, inferred, fields)

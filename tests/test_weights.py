@@ -260,7 +260,7 @@ def test_warp_change_reuses_the_distances(fig5c, monkeypatch):
     import falloff.engine.deformer as mod
 
     calls = []
-    monkeypatch.setattr(mod, "distances_at", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(mod, "distances_at_pair", lambda *a, **k: calls.append(1))
     d.warp = Warp.linear()
     assert np.allclose(d.weights(mesh), row / 60) and not calls
     d.falloff = (row > 5) & (row < 60)
