@@ -516,7 +516,11 @@ class CurveControl(Control):
 
 
 def closest_points_on_triangles(points: Any, triangles: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Find each point's closest point on a set of triangles (brute force, for small patches).
+    """Find each point's closest point on a set of triangles.
+
+    Small problems are solved by brute force over every (point, triangle) pair; large ones first
+    narrow the candidates with a KD-tree of triangle centroids. Both give the same answer (the
+    nearest triangle, the lowest index among exact ties).
 
     Parameters
     ----------
@@ -534,39 +538,91 @@ def closest_points_on_triangles(points: Any, triangles: Any) -> tuple[np.ndarray
     tri = np.asarray(triangles, dtype=np.float64)
     if tri.ndim != 3 or tri.shape[1:] != (3, 3) or len(tri) == 0:
         raise ControlError(f"triangles must have shape (m, 3, 3) with m >= 1, got {tri.shape}")
+    if len(p) * len(tri) > _BRUTE_FORCE_PAIRS:
+        return _closest_with_tree(p, tri)
     a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    ab, ac = b - a, c - a
     face = np.empty(len(p), dtype=np.int64)
     bary = np.empty((len(p), 3), dtype=np.float64)
     for start in range(0, len(p), _BLOCK):
         q = p[start : start + _BLOCK][:, None, :]
-        v, w = _closest_on_triangle(q, a, b, c, ab, ac)
-        closest = a + v[..., None] * ab + w[..., None] * ac
-        diff = q - closest
-        dist = np.einsum("pfc,pfc->pf", diff, diff)
+        v, w = _closest_on_triangle(q, a, b, c)
+        closest = a + v[..., None] * (b - a) + w[..., None] * (c - a)
+        dist = _sqdist(q - closest)
         best = np.argmin(dist, axis=1)
         rows = np.arange(len(best))
-        vb, wb = v[rows, best], w[rows, best]
         face[start : start + len(best)] = best
-        bc = np.clip(np.stack([1.0 - vb - wb, vb, wb], axis=1), 0.0, 1.0)
-        bary[start : start + len(best)] = bc / bc.sum(axis=1, keepdims=True)
+        bary[start : start + len(best)] = _bary(v[rows, best], w[rows, best])
     return face, bary
 
 
-def _closest_on_triangle(q, a, b, c, ab, ac):
+# Above this many (point, triangle) pairs the candidates are narrowed with a KD-tree first.
+_BRUTE_FORCE_PAIRS = 2_000_000
+
+
+def _bary(v: np.ndarray, w: np.ndarray) -> np.ndarray:
+    bc = np.clip(np.stack([1.0 - v - w, v, w], axis=1), 0.0, 1.0)
+    return bc / bc.sum(axis=1, keepdims=True)
+
+
+def _sqdist(diff: np.ndarray) -> np.ndarray:
+    return diff[..., 0] ** 2 + diff[..., 1] ** 2 + diff[..., 2] ** 2
+
+
+def _closest_with_tree(p: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact closest triangles via a KD-tree of triangle centroids.
+
+    The nearest centroid's distance ``u`` bounds the closest distance from above (the centroid is
+    on its triangle); a triangle with centroid c and circumradius-like radius r is at least
+    ``|p - c| - r`` away, so only centroids within ``u + max r`` can hold the closest point. Those
+    candidates are evaluated exactly, like the brute force (same formulas, same tie-breaking).
+    """
+    import itertools
+
+    from scipy.spatial import cKDTree
+
+    centers = tri.mean(axis=1)
+    radius = float(np.sqrt(_sqdist(tri - centers[:, None, :])).max())
+    tree = cKDTree(centers)
+    upper, _ = tree.query(p)
+    reach = upper + radius
+    reach = reach + 1e-9 * (1.0 + reach)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    face = np.empty(len(p), dtype=np.int64)
+    bary = np.empty((len(p), 3), dtype=np.float64)
+    for start in range(0, len(p), _BLOCK):
+        q = p[start : start + _BLOCK]
+        lists = tree.query_ball_point(q, reach[start : start + _BLOCK])
+        counts = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(lists))
+        pi = np.repeat(np.arange(len(q)), counts)
+        fi = np.fromiter(itertools.chain.from_iterable(lists), dtype=np.int64, count=int(counts.sum()))
+        qa, fa, fb, fc = q[pi], a[fi], b[fi], c[fi]
+        v, w = _closest_on_triangle(qa, fa, fb, fc)
+        closest = fa + v[:, None] * (fb - fa) + w[:, None] * (fc - fa)
+        dist = _sqdist(qa - closest)
+        order = np.lexsort((fi, dist, pi))
+        first = order[np.r_[0, np.flatnonzero(np.diff(pi[order])) + 1]]
+        face[start : start + len(q)] = fi[first]
+        bary[start : start + len(q)] = _bary(v[first], w[first])
+    return face, bary
+
+
+def _closest_on_triangle(q, a, b, c):
     """Vectorized closest point on triangle (Ericson, Real-Time Collision Detection 5.1.5).
 
-    Returns the barycentric weights (v, w) of b and c, each (n_points, n_triangles).
+    ``q`` and the corners ``a``, ``b``, ``c`` broadcast against each other (shape ``(..., 3)``).
+    Returns the barycentric weights (v, w) of b and c, of the broadcast shape without the last axis.
     """
+    ab = b - a
+    ac = c - a
     ap = q - a
     bp = q - b
     cp = q - c
-    d1 = np.einsum("pfc,fc->pf", ap, ab)
-    d2 = np.einsum("pfc,fc->pf", ap, ac)
-    d3 = np.einsum("pfc,fc->pf", bp, ab)
-    d4 = np.einsum("pfc,fc->pf", bp, ac)
-    d5 = np.einsum("pfc,fc->pf", cp, ab)
-    d6 = np.einsum("pfc,fc->pf", cp, ac)
+    d1 = np.sum(ap * ab, axis=-1)
+    d2 = np.sum(ap * ac, axis=-1)
+    d3 = np.sum(bp * ab, axis=-1)
+    d4 = np.sum(bp * ac, axis=-1)
+    d5 = np.sum(cp * ab, axis=-1)
+    d6 = np.sum(cp * ac, axis=-1)
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2

@@ -365,3 +365,15 @@ def test_large_point_sets_are_processed_in_blocks_correctly():
     ]
     for ctl in moved:
         np.testing.assert_allclose(ctl.deform(big), big + t, rtol=0, atol=1e-12)
+
+
+def test_tree_narrowed_search_equals_brute_force(monkeypatch):
+    import falloff.engine.controls as C
+
+    tri = RNG.uniform(-1, 1, size=(40, 3, 3))
+    pts = np.random.default_rng(2).uniform(-3, 3, size=(3000, 3))
+    brute = closest_points_on_triangles(pts, tri)
+    monkeypatch.setattr(C, "_BRUTE_FORCE_PAIRS", 0)
+    tree = closest_points_on_triangles(pts, tri)
+    np.testing.assert_array_equal(tree[0], brute[0])
+    np.testing.assert_array_equal(tree[1], brute[1])
