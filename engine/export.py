@@ -15,6 +15,7 @@ top 4 influences, renormalized to sum to 1.
 from __future__ import annotations
 
 import base64
+import functools
 import json
 import os
 import re
@@ -66,6 +67,7 @@ def _atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, file_mode(path))
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -73,6 +75,24 @@ def _atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
         except OSError:
             pass
         raise
+
+
+def file_mode(path: str | os.PathLike[str]) -> int:
+    """Permissions for a file about to replace ``path``: the old file's, else 0666 less the umask.
+
+    (``tempfile.mkstemp`` creates files readable by their owner only.)
+    """
+    try:
+        return os.stat(path).st_mode & 0o7777
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+@functools.lru_cache(maxsize=1)
+def _umask() -> int:
+    mask = os.umask(0o022)  # reading it means setting it: done once per process
+    os.umask(mask)
+    return mask
 
 
 def _check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[str]]:

@@ -1033,6 +1033,15 @@ class Rig:
             self._joint_matrices() if posed else None,
         )
 
+    def joint_positions(self) -> np.ndarray:
+        """Where each deformer's joint sits in exports, (k, 3) float64.
+
+        The deformer's control position (explicit ``position``, else ``control.position``); for a
+        deformer with neither, the weight-weighted centroid of its vertices (the mesh centroid if
+        it weighs nothing).
+        """
+        return self._joint_pivots()
+
     def _joint_pivots(self) -> np.ndarray:
         out = []
         for d in self.deformers:

@@ -290,6 +290,9 @@ def save_rig(
                 con.close()
             with open(tmp, "rb+") as f:
                 os.fsync(f.fileno())
+            from .export import file_mode
+
+            os.chmod(tmp, file_mode(p))
             if _before_replace is not None:
                 _before_replace(tmp)
             os.replace(tmp, p)

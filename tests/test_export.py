@@ -386,3 +386,24 @@ def test_bad_weight_files(rig, tmp_path):
         rig.export_weights(tmp_path / "w.csv")
     with pytest.raises(ProjectFileError, match="no such file"):
         X.read_weights(tmp_path / "missing.json")
+
+
+def test_written_files_get_ordinary_permissions(rig, tmp_path):
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    expect = 0o666 & ~mask
+    for name in ("a.glb", "a.npz", "a.json", "a.xml", "a.falloff"):
+        p = tmp_path / name
+        if name.endswith(".glb"):
+            rig.export_gltf(p)
+        elif name.endswith(".falloff"):
+            rig.save(p)
+        else:
+            rig.export_weights(p)
+        assert stat.S_IMODE(p.stat().st_mode) == expect, name
+    os.chmod(tmp_path / "a.json", 0o640)  # replacing a file keeps its permissions
+    rig.export_json(tmp_path / "a.json")
+    assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o640

@@ -463,3 +463,12 @@ def test_real_mesh_rig(tmp_path):
     some = w.sum(axis=1) > 0
     np.testing.assert_allclose(w[some].sum(axis=1), 1.0, rtol=1e-14)
     np.testing.assert_allclose(rig.deform(), v + w[:, :1] * [0, 0.1, 0], atol=1e-12)
+
+
+def test_joint_positions(mesh, rig):
+    rig.set_control("left", MatrixControl(pivot=(0.1, 0.2, 0.3)))
+    rig.set_position("left", (0.5, 0.5, 0.5))  # explicit position wins over the control's
+    pos = rig.joint_positions()
+    np.testing.assert_array_equal(pos[0], [0.5, 0.5, 0.5])
+    w = rig.deformer_weights("right")
+    np.testing.assert_allclose(pos[1], (w[:, None] * mesh.vertices).sum(axis=0) / w.sum(), atol=1e-12)
