@@ -855,12 +855,11 @@ def _run_dask(
     batch = uuid.uuid4().hex[:10]
     try:
         kinds: dict[str, tuple[int, str]] = {}
-        keep = []  # hold every future until the batch ends, so Dask keeps what the finish tasks need
+        held: dict[str, list[Any]] = {}  # finish task -> the per-deformer futures it reads
         queue = as_completed()
         for i, it in enumerate(items):
             fut = client.submit(bake_item, it.to_dict(), on_start, split_vertices, key=f"falloff-bake-{batch}-{i}")
             kinds[fut.key] = (i, "item")
-            keep.append(fut)
             queue.add(fut)
         for fut in queue:
             i, kind = kinds[fut.key]
@@ -870,6 +869,12 @@ def _run_dask(
             except Exception as exc:  # KilledWorker after too many deaths, or a lost scheduler
                 record(i, _failed(it, exc, time.perf_counter()))
                 continue
+            finally:
+                # Let Dask forget a finished result: were its worker to die later, Dask would rerun
+                # the task to rebuild it (harmless, since the rerun finds its outputs current).
+                fut.release()
+                for col in held.pop(fut.key, ()):
+                    col.release()
             if kind == "item" and out.get("status") == "split":
                 staging, k, key = out["staging"], int(out["n_deformers"]), out["key"]
                 cols = [
@@ -885,7 +890,7 @@ def _run_dask(
                     key=f"falloff-finish-{batch}-{i}",
                 )
                 kinds[fin.key] = (i, "finish")
-                keep.extend([*cols, fin])
+                held[fin.key] = cols
                 queue.add(fin)
                 continue
             record(i, BakeResult.from_dict(out))
