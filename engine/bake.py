@@ -299,10 +299,14 @@ def _umask() -> int:
     return mask
 
 
-def _readable(path: str) -> None:
-    """Give a file written through ``mkstemp`` (0600) the usual permissions (0666 less the umask)."""
+def _readable(tmp: str, path: str) -> None:
+    """Give a ``mkstemp`` file (0600) the mode of the file it replaces, else 0666 less the umask."""
+    try:
+        mode = os.stat(path).st_mode & 0o7777
+    except OSError:
+        mode = 0o666 & ~_umask()
     with contextlib.suppress(OSError):
-        os.chmod(path, 0o666 & ~_umask())
+        os.chmod(tmp, mode)
 
 
 def _atomic_bytes(path: str, data: bytes) -> None:
@@ -313,7 +317,7 @@ def _atomic_bytes(path: str, data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        _readable(tmp)
+        _readable(tmp, path)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
@@ -398,7 +402,7 @@ def write_usda(path: str, rig: Rig) -> None:
     used: set[str] = set()
     root = _usd_name(ROOT_JOINT, used)
     names = [f"{root}/{_usd_name(n, used)}" for n in rig.names]
-    pivots = rig._joint_pivots()  # no public accessor yet: the glTF export's joint positions
+    pivots = rig.joint_positions()  # where the glTF export puts the joints
     mname = _usd_name(mesh.name or "mesh", set())
 
     def arr(a: np.ndarray, fmt: str, group: int = 1) -> str:
@@ -476,7 +480,6 @@ def _write_outputs(item: BakeItem, rig: Rig) -> list[str]:
                 rig.export_usd(path)
             else:
                 write_usda(path, rig)
-        _readable(path)  # the exports' own atomic writes leave mkstemp's 0600
         files.append(path)
     return files
 
