@@ -137,7 +137,7 @@ def _file_lock(path: str, timeout: float):
                         f"cannot save {path}: another process has been saving it for over {timeout:g} s "
                         f"(lock {lock_path}); try again when it is done"
                     ) from None
-                time.sleep(0.02)
+                time.sleep(0.005)
         try:
             yield
         finally:

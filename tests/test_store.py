@@ -276,27 +276,40 @@ def test_process_killed_at_random_moments_always_leaves_a_readable_file(tmp_path
 def test_two_processes_saving_the_same_file(tmp_path):
     path = tmp_path / "shared.falloff"
     build_rig(1).save(path)
+    go = tmp_path / "go"
     code = textwrap.dedent(
         f"""
-        import sys
+        import os, sys, time
         sys.path.insert(0, {str(REPO)!r})
         from tests.test_store import build_rig
-        from falloff.engine import store
+        from falloff.engine import Rig, store
         rig = build_rig(int(sys.argv[1]))
-        for _ in range(15):
+        open(sys.argv[2], "w").close()
+        while not os.path.exists({str(go)!r}):
+            time.sleep(0.005)
+        for _ in range(10):
             store.save_rig(rig, {str(path)!r})
+            Rig.open({str(path)!r})
         print("ok")
         """
     )
+    ready = [tmp_path / f"ready{v}" for v in (1, 2)]
     procs = [
         subprocess.Popen(
-            [sys.executable, "-c", code, str(v)], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=_python_env()
+            [sys.executable, "-c", code, str(v), str(r)],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            env=_python_env(),
         )
-        for v in (1, 2)
+        for v, r in zip((1, 2), ready, strict=True)
     ]
+    for r, p in zip(ready, procs, strict=True):
+        _wait_for(r, p)
+    go.touch()  # both start saving at once
     outs = [p.communicate(timeout=120)[0].decode() for p in procs]
     assert all(p.returncode == 0 for p in procs), outs
     assert tuple(Rig.open(path).names) in {tuple(build_rig(1).names), tuple(build_rig(2).names)}
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
 
 
 def test_a_save_waiting_too_long_for_the_lock_gets_a_clear_error(tmp_path):
