@@ -15,8 +15,7 @@ import argparse
 import time
 
 import numpy as np
-
-from common import SPHERES, machine, rel_error, shared, sphere, table, timed
+from common import machine, rel_error, shared, sphere, table, timed
 
 
 def cap_boundary(mesh, seed: int, frac: float = 0.1) -> np.ndarray:
@@ -37,7 +36,8 @@ def exact_from(mesh, seed: int, is_sphere: bool) -> np.ndarray | None:
         return None
     import pygeodesic.geodesic as geodesic
 
-    exact, _ = geodesic.PyGeodesicAlgorithmExact(mesh.vertices, mesh.faces).geodesicDistances(np.array([seed]), None)
+    solver = geodesic.PyGeodesicAlgorithmExact(mesh.vertices, mesh.faces)
+    exact, _ = solver.geodesicDistances(np.array([seed]), None)
     return exact
 
 
@@ -45,7 +45,6 @@ def run_mesh(mesh, is_sphere: bool, full: bool) -> list[list[object]]:
     import igl
     import potpourri3d as pp3d
     import scipy.sparse.csgraph as csgraph
-
     from falloff.engine import Mesh, distance_field
 
     n = mesh.n_vertices
@@ -55,48 +54,51 @@ def run_mesh(mesh, is_sphere: bool, full: bool) -> list[list[object]]:
     exact = exact_from(mesh, seed, is_sphere)
     rows = []
 
-    def add(name, pre_ms, query_ms, err):
+    def add(name, pre_ms, query_ms, point_field):
+        err = np.nan
+        if exact is not None and point_field is not None:
+            err = rel_error(np.asarray(point_field).ravel(), exact)
         rows.append([name, pre_ms, query_ms, err])
 
     # falloff: precompute = building the Mesh's caches that a query needs
     t = time.perf_counter()
     fresh = Mesh(V, F)
-    fresh.marcher
+    _ = fresh.marcher
     pre = 1000 * (time.perf_counter() - t)
     q, _ = timed(lambda: distance_field(fresh, b, "surface"))
-    point = distance_field(fresh, [seed], "surface")
-    add("falloff surface (fast marching, source tracking)", pre, q, rel_error(point, exact) if exact is not None else np.nan)
+    add("falloff surface (fast marching, source tracking)", pre, q, distance_field(fresh, [seed], "surface"))
     t = time.perf_counter()
-    fresh.edge_marcher
+    _ = fresh.edge_marcher
     pre = 1000 * (time.perf_counter() - t)
     q, _ = timed(lambda: distance_field(fresh, b, "edges"))
-    add("falloff edges (Dijkstra)", pre, q, rel_error(distance_field(fresh, [seed], "edges"), exact) if exact is not None else np.nan)
+    add("falloff edges (Dijkstra)", pre, q, distance_field(fresh, [seed], "edges"))
     g = fresh.graph
     q, _ = timed(lambda: csgraph.dijkstra(g, indices=b, min_only=True))
-    add("scipy Dijkstra (edges)", 0.0, q, rel_error(csgraph.dijkstra(g, indices=seed), exact) if exact is not None else np.nan)
+    add("scipy Dijkstra (edges)", 0.0, q, csgraph.dijkstra(g, indices=seed))
     t = time.perf_counter()
-    fm = pp3d.MeshFastMarchingDistanceSolver(V, F)
-    pre = 1000 * (time.perf_counter() - t)
-    q, _ = timed(lambda: fm.compute_distance([[(int(v), [])] for v in b]), repeat=3)
-    err = rel_error(np.asarray(fm.compute_distance([[(seed, [])]])).ravel(), exact) if exact is not None else np.nan
-    add("potpourri3d fast marching", pre, q, err)
+    try:
+        fm = pp3d.MeshFastMarchingDistanceSolver(V, F)
+        pre = 1000 * (time.perf_counter() - t)
+        q, _ = timed(lambda: fm.compute_distance([[(int(v), [])] for v in b]), repeat=3)
+        add("potpourri3d fast marching", pre, q, fm.compute_distance([[(seed, [])]]))
+    except RuntimeError as exc:  # it refuses non-manifold meshes (ogre): say so in the table
+        add(f"potpourri3d fast marching: fails ({exc})", np.nan, np.nan, None)
     if n <= 200_000 or full:
         t = time.perf_counter()
         hs = pp3d.MeshHeatMethodDistanceSolver(V, F)
         hs.compute_distance(seed)
         pre = 1000 * (time.perf_counter() - t)
         q, _ = timed(lambda: hs.compute_distance_multisource(b), repeat=3)
-        add("potpourri3d heat (robust)", pre, q, rel_error(hs.compute_distance(seed), exact) if exact is not None else np.nan)
+        add("potpourri3d heat (robust)", pre, q, hs.compute_distance(seed))
         data = igl.HeatGeodesicsData()
         t = time.perf_counter()
         igl.heat_geodesics_precompute(V, F, data)
         pre = 1000 * (time.perf_counter() - t)
         q, _ = timed(lambda: igl.heat_geodesics_solve(data, b.astype(np.int64)), repeat=3)
-        err = rel_error(igl.heat_geodesics_solve(data, np.array([seed], dtype=np.int64)), exact) if exact is not None else np.nan
-        add("libigl heat", pre, q, err)
+        add("libigl heat", pre, q, igl.heat_geodesics_solve(data, np.array([seed], dtype=np.int64)))
     else:
-        add("potpourri3d heat (robust)", np.nan, np.nan, np.nan)
-        add("libigl heat", np.nan, np.nan, np.nan)
+        add("potpourri3d heat (robust)", np.nan, np.nan, None)
+        add("libigl heat", np.nan, np.nan, None)
     if n <= 45_000 or (full and n <= 170_000):
         import pygeodesic.geodesic as geodesic
 
@@ -104,7 +106,7 @@ def run_mesh(mesh, is_sphere: bool, full: bool) -> list[list[object]]:
         ex = geodesic.PyGeodesicAlgorithmExact(V, F)
         pre = 1000 * (time.perf_counter() - t)
         q, _ = timed(lambda: ex.geodesicDistances(np.array([seed]), None), repeat=1)
-        add("pygeodesic exact (MMP), point source", pre, q, 0.0)
+        add("pygeodesic exact (MMP), point source", pre, q, exact)
     ours = rows[0][2]
     return [[name, pre, query, query / ours if query == query else np.nan, 100 * err] for name, pre, query, err in rows]
 

@@ -23,7 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from common import machine, shared, sphere, table, timed
 
 HERE = Path(__file__).resolve().parent
@@ -72,12 +71,15 @@ def section_edit(mesh, smoke: bool) -> str:
     heat.compute_distance(0)
     heat_pre = 1000 * (time.perf_counter() - t)
     heat_ms, _ = timed(lambda: (heat.compute_distance_multisource(fc_b), heat.compute_distance_multisource(fo_b)), 5)
-    fm = pp3d.MeshFastMarchingDistanceSolver(V, F)
-    fm_ms, _ = timed(lambda: (fm.compute_distance([[(int(v), [])] for v in fc_b]),
-                              fm.compute_distance([[(int(v), [])] for v in fo_b])), 3)
     rows = [["falloff (fronts stop at the falloff region)", ours, 1.0],
-            ["potpourri3d heat, prefactored: both fields", heat_ms, heat_ms / ours],
-            ["potpourri3d fast marching: both fields", fm_ms, fm_ms / ours]]
+            ["potpourri3d heat, prefactored: both fields", heat_ms, heat_ms / ours]]
+    try:
+        fm = pp3d.MeshFastMarchingDistanceSolver(V, F)
+        fm_ms, _ = timed(lambda: (fm.compute_distance([[(int(v), [])] for v in fc_b]),
+                                  fm.compute_distance([[(int(v), [])] for v in fo_b])), 3)
+        rows.append(["potpourri3d fast marching: both fields", fm_ms, fm_ms / ours])
+    except RuntimeError as exc:  # refuses non-manifold meshes such as ogre
+        rows.append([f"potpourri3d fast marching: fails ({exc})", np.nan, np.nan])
     text = table(f"1. Edit -> weights, {mesh.name} ({mesh.n_vertices:,} vertices), falloff {n_fo:,} vertices "
                  f"({100 * n_fo / mesh.n_vertices:.1f}%); heat precompute {heat_pre:,.0f} ms",
                  ["method", "median ms per edit", "x slower than falloff"], rows)

@@ -82,8 +82,9 @@ def _tri_update(a, c, L2, dp, dq, rp, rq):
     return d, _INF
 
 
-@njit(cache=True)
-def _sift_up(keys, vals, i):
+@njit(cache=True, inline="always")
+def _sift_up(keys, vals, pos, i):
+    """Move entry i of the indexed min-heap up to its place, keeping ``pos`` (vertex -> slot)."""
     k = keys[i]
     v = vals[i]
     while i > 0:
@@ -92,13 +93,16 @@ def _sift_up(keys, vals, i):
             break
         keys[i] = keys[parent]
         vals[i] = vals[parent]
+        pos[vals[i]] = i
         i = parent
     keys[i] = k
     vals[i] = v
+    pos[v] = i
 
 
-@njit(cache=True)
-def _sift_down(keys, vals, size):
+@njit(cache=True, inline="always")
+def _sift_down(keys, vals, pos, size):
+    """Move the root of the indexed min-heap down to its place."""
     k = keys[0]
     v = vals[0]
     i = 0
@@ -112,13 +116,15 @@ def _sift_down(keys, vals, size):
             break
         keys[i] = keys[child]
         vals[i] = vals[child]
+        pos[vals[i]] = i
         i = child
     keys[i] = k
     vals[i] = v
+    pos[v] = i
 
 
 @njit(cache=True, nogil=True)
-def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
+def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked, pos):
     """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
 
     ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
@@ -143,14 +149,18 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
                 state[v] = 1
             dist[v] = d
             rad[v] = d  # a source is a point (its start distance is its radius)
-            if size == cap:
-                cap *= 2
-                keys = np.concatenate((keys, np.empty(cap - len(keys))))
-                vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
-            keys[size] = d
-            vals[size] = v
-            _sift_up(keys, vals, size)
-            size += 1
+            if pos[v] >= 0:  # already queued: decrease its key in place
+                keys[pos[v]] = d
+                _sift_up(keys, vals, pos, pos[v])
+            else:
+                if size == cap:
+                    cap *= 2
+                    keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                    vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                keys[size] = d
+                vals[size] = v
+                _sift_up(keys, vals, pos, size)
+                size += 1
     # A source at distance 0 that shares a face with another such source lies on a boundary
     # polyline: its front is straight (radius inf). Isolated sources are points.
     for s in range(len(sources)):
@@ -166,13 +176,13 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
     while size > 0:
         d = keys[0]
         v = vals[0]
+        pos[v] = -1
         size -= 1
         if size > 0:
             keys[0] = keys[size]
             vals[0] = vals[size]
-            _sift_down(keys, vals, size)
-        if state[v] == 2 or d > dist[v]:
-            continue  # a stale heap entry
+            pos[vals[0]] = 0
+            _sift_down(keys, vals, pos, size)
         if d > limit:
             break
         state[v] = 2
@@ -216,14 +226,20 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
                         n_touched += 1
                     dist[u] = cand
                     rad[u] = crad
-                    if size == cap:
-                        cap *= 2
-                        keys = np.concatenate((keys, np.empty(cap - len(keys))))
-                        vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
-                    keys[size] = cand
-                    vals[size] = u
-                    _sift_up(keys, vals, size)
-                    size += 1
+                    if pos[u] >= 0:  # already queued: decrease its key in place
+                        keys[pos[u]] = cand
+                        _sift_up(keys, vals, pos, pos[u])
+                    else:
+                        if size == cap:
+                            cap *= 2
+                            keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                            vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                        keys[size] = cand
+                        vals[size] = u
+                        _sift_up(keys, vals, pos, size)
+                        size += 1
+    for i in range(size):  # entries left in the heap at an early stop
+        pos[vals[i]] = -1
     # Trial vertices never settled are beyond the stop: they are not part of the answer.
     out = 0
     for i in range(n_touched):
@@ -240,7 +256,7 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
 class _Workspace:
     """Per-query work arrays, reset after each query in O(touched)."""
 
-    __slots__ = ("dist", "rad", "state", "target", "code")
+    __slots__ = ("dist", "rad", "state", "target", "code", "pos")
 
     def __init__(self, n: int) -> None:
         self.dist = np.full(n, np.inf)
@@ -248,6 +264,7 @@ class _Workspace:
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
+        self.pos = np.full(n, -1, dtype=np.int64)  # heap slot of each queued vertex
 
 
 #: Region codes for ``blocked``: a front never enters the interior of its own source region.
@@ -293,7 +310,7 @@ class Marcher:
     def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
         return _march(
             self._ptr, self._other, self._sq, src, d0,
-            ws.dist, ws.rad, ws.state, ws.target, n_t, limit, ws.code, blocked,
+            ws.dist, ws.rad, ws.state, ws.target, n_t, limit, ws.code, blocked, ws.pos,
         )
 
     def _take(self) -> _Workspace:
@@ -375,7 +392,7 @@ class Marcher:
 
 
 @njit(cache=True, nogil=True)
-def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit, code, blocked):
+def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit, code, blocked, pos):
     """Multi-source Dijkstra over a CSR graph with the same stop rules and workspace as ``_march``."""
     n = len(indptr) - 1
     cap = max(64, 4 * len(sources) + 64)
@@ -395,25 +412,29 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
                 n_touched += 1
                 state[v] = 1
             dist[v] = d
-            if size == cap:
-                cap *= 2
-                keys = np.concatenate((keys, np.empty(cap - len(keys))))
-                vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
-            keys[size] = d
-            vals[size] = v
-            _sift_up(keys, vals, size)
-            size += 1
+            if pos[v] >= 0:  # already queued: decrease its key in place
+                keys[pos[v]] = d
+                _sift_up(keys, vals, pos, pos[v])
+            else:
+                if size == cap:
+                    cap *= 2
+                    keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                    vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                keys[size] = d
+                vals[size] = v
+                _sift_up(keys, vals, pos, size)
+                size += 1
     remaining = n_targets
     while size > 0:
         d = keys[0]
         v = vals[0]
+        pos[v] = -1
         size -= 1
         if size > 0:
             keys[0] = keys[size]
             vals[0] = vals[size]
-            _sift_down(keys, vals, size)
-        if state[v] == 2 or d > dist[v]:
-            continue
+            pos[vals[0]] = 0
+            _sift_down(keys, vals, pos, size)
         if d > limit:
             break
         state[v] = 2
@@ -434,14 +455,20 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
                     touched[n_touched] = u
                     n_touched += 1
                 dist[u] = cand
-                if size == cap:
-                    cap *= 2
-                    keys = np.concatenate((keys, np.empty(cap - len(keys))))
-                    vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
-                keys[size] = cand
-                vals[size] = u
-                _sift_up(keys, vals, size)
-                size += 1
+                if pos[u] >= 0:  # already queued: decrease its key in place
+                    keys[pos[u]] = cand
+                    _sift_up(keys, vals, pos, pos[u])
+                else:
+                    if size == cap:
+                        cap *= 2
+                        keys = np.concatenate((keys, np.empty(cap - len(keys))))
+                        vals = np.concatenate((vals, np.empty(cap - len(vals), dtype=np.int64)))
+                    keys[size] = cand
+                    vals[size] = u
+                    _sift_up(keys, vals, pos, size)
+                    size += 1
+    for i in range(size):  # entries left in the heap at an early stop
+        pos[vals[i]] = -1
     out = 0
     for i in range(n_touched):
         v = touched[i]
@@ -469,5 +496,5 @@ class EdgeMarcher(Marcher):
     def _run(self, ws, src, d0, n_t, limit, blocked):
         return _dijkstra(
             self._indptr, self._indices, self._weights, src, d0,
-            ws.dist, ws.state, ws.target, n_t, limit, ws.code, blocked,
+            ws.dist, ws.state, ws.target, n_t, limit, ws.code, blocked, ws.pos,
         )
