@@ -689,9 +689,7 @@ class SurfaceControl(Control):
                 raise ControlError(f"patch faces must be integers, got dtype {f.dtype}")
         f = f.astype(np.int64)
         if f.min() < 0 or f.max() >= len(v):
-            raise ControlError(
-                f"patch faces index vertices 0..{len(v) - 1}, found {int(f.min())}..{int(f.max())}"
-            )
+            raise ControlError(f"patch faces index vertices 0..{len(v) - 1}, found {int(f.min())}..{int(f.max())}")
         self.vertices = v
         self.faces = f
         self.deformed = v.copy() if deformed is None else deformed

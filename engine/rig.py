@@ -112,9 +112,7 @@ def _normalize_color(color: Any) -> str:
                 raise ValueError
             int(s, 16)
         except ValueError:
-            raise RigError(
-                f"colour {color!r} is not '#rrggbb'; pass e.g. '#E69F00' or (0.9, 0.6, 0.0)"
-            ) from None
+            raise RigError(f"colour {color!r} is not '#rrggbb'; pass e.g. '#E69F00' or (0.9, 0.6, 0.0)") from None
         return "#" + s.upper()
     try:
         rgb = np.asarray(color, dtype=np.float64).reshape(-1)
@@ -384,9 +382,7 @@ class Rig:
             try:
                 cb(change)
             except Exception as exc:  # a broken view must not break the model
-                warnings.warn(
-                    f"rig observer {cb!r} failed: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=3
-                )
+                warnings.warn(f"rig observer {cb!r} failed: {type(exc).__name__}: {exc}", RuntimeWarning, stacklevel=3)
 
     # ------------------------------------------------------------------ history
     def _struct(self) -> tuple:
@@ -511,16 +507,12 @@ class Rig:
             what |= _state_what(other[key][1], state)
             names.append(d.name)
         what |= self._struct_what(rec.struct_after if undo else rec.struct_before, struct, names)
-        self._emit(
-            RigChange(frozenset(what), tuple(dict.fromkeys(names)), rec.label, "undo" if undo else "redo")
-        )
+        self._emit(RigChange(frozenset(what), tuple(dict.fromkeys(names)), rec.label, "undo" if undo else "redo"))
 
     def undo(self) -> str | None:
         """Undo the last edit; returns its label, or None when there is nothing to undo."""
         if self._txn is not None:
-            raise RigError(
-                "cannot undo inside a transaction; finish the `with rig.transaction()` block first"
-            )
+            raise RigError("cannot undo inside a transaction; finish the `with rig.transaction()` block first")
         if not self._undo:
             return None
         rec = self._undo.pop()
@@ -531,9 +523,7 @@ class Rig:
     def redo(self) -> str | None:
         """Redo the last undone edit; returns its label, or None when there is nothing to redo."""
         if self._txn is not None:
-            raise RigError(
-                "cannot redo inside a transaction; finish the `with rig.transaction()` block first"
-            )
+            raise RigError("cannot redo inside a transaction; finish the `with rig.transaction()` block first")
         if not self._redo:
             return None
         rec = self._redo.pop()
@@ -596,11 +586,7 @@ class Rig:
             raise RigError(f"deformer {deformer.name!r} is already in this rig")
         if deformer.name in self.names:
             raise RigError(f"the rig already has a deformer named {deformer.name!r}; pick another name")
-        c = (
-            _normalize_color(color)
-            if color is not None
-            else default_color(len(self), (e.color for e in self._entries))
-        )
+        c = _normalize_color(color) if color is not None else default_color(len(self), (e.color for e in self._entries))
         entry = _Entry(deformer, c, bool(hidden), bool(locked))
         with self.transaction(f"add {deformer.name}"):
             pos = len(self._entries) if index is None else int(np.clip(index, 0, len(self._entries)))
@@ -1054,9 +1040,7 @@ class Rig:
         return np.array(out, dtype=np.float64).reshape(-1, 3)
 
     def _joint_matrices(self) -> list[np.ndarray | None]:
-        return [
-            d.control.matrix if getattr(d.control, "kind", None) == "matrix" else None for d in self.deformers
-        ]
+        return [d.control.matrix if getattr(d.control, "kind", None) == "matrix" else None for d in self.deformers]
 
     def export_weights(self, path: str | os.PathLike[str], format: str | None = None, **kwargs: Any) -> None:
         """Write the blended weight matrix: ".npz", ".json" or Maya deformerWeights ".xml".
