@@ -240,6 +240,13 @@ def test_gltf_files_pass_the_khronos_validator(rig, tmp_path):
         ],
     )
     files["woody.glb"] = lambda p: many.export_gltf(p)
+    files["no-deformers.glb"] = lambda p: Rig(woody).export_gltf(p)
+    rng = np.random.default_rng(0)
+    w300 = rng.uniform(size=(woody.n_vertices, 300)) ** 8  # more than 255 joints: 16-bit JOINTS_0
+    w300 /= w300.sum(axis=1, keepdims=True)
+    files["300-joints.glb"] = lambda p: X.write_gltf(
+        p, woody, w300, [f"j{i}" for i in range(300)], rng.normal(size=(300, 3))
+    )
     paths = []
     for name, write in files.items():
         p = tmp_path / name
