@@ -32,6 +32,7 @@ __all__ = [
     "marquee",
     "nearest_vertex",
     "perspective",
+    "pick",
     "project",
     "shrink",
     "sphere",
@@ -283,6 +284,33 @@ def _raycasting_scene(mesh: Mesh, o3d: Any) -> Any:
         _SCENES.clear()
     _SCENES[key] = (mesh, scene)
     return scene
+
+
+def pick(mesh: Mesh, vp: Any, ndc: Any) -> tuple[int, np.ndarray] | None:
+    """The surface point under a screen position: ``(face, point)``, or None off the mesh.
+
+    Casts the ray through ``ndc`` (x, y in [-1, 1]) of the camera with view-projection ``vp``
+    against the mesh (open3d ``RaycastingScene``, built once per mesh).
+    """
+    import open3d as o3d  # lazy: ~1 s import
+
+    m = np.asarray(vp, dtype=np.float64).reshape(4, 4)
+    inv = np.linalg.inv(m)
+    x, y = (float(c) for c in np.asarray(ndc, dtype=np.float64).reshape(2))
+    ends = np.array([[x, y, -1.0, 1.0], [x, y, 1.0, 1.0]]) @ inv.T
+    ends = ends[:, :3] / ends[:, 3:4]
+    direction = ends[1] - ends[0]
+    length = float(np.linalg.norm(direction))
+    if not np.isfinite(length) or length == 0:
+        return None
+    direction /= length
+    scene = _raycasting_scene(mesh, o3d)
+    ans = scene.cast_rays(o3d.core.Tensor(np.r_[ends[0], direction][None, :].astype(np.float32)))
+    t = float(ans["t_hit"].numpy()[0])
+    if not np.isfinite(t):
+        return None
+    face = int(ans["primitive_ids"].numpy()[0])
+    return face, ends[0] + t * direction
 
 
 def marquee(mesh: Mesh, vp: Any, corner_a: Any, corner_b: Any, *, visible_only: bool = True) -> np.ndarray:

@@ -182,3 +182,21 @@ def test_nearest_vertex():
     assert S.nearest_vertex(m, m.vertices[7] + 0.01) == 7
     f = int(np.flatnonzero((m.faces == 7).any(axis=1))[0])
     assert S.nearest_vertex(m, m.vertices[7] + 0.01, face=f) == 7
+
+
+def test_pick_hits_the_front_surface():
+    m = grid(21)
+    vp = S.perspective(60.0, 1.0, 0.01, 100.0) @ S.look_at([0.1, 0.0, 3.0], [0.1, 0.0, 0.0])
+    hit = S.pick(m, vp, [0.0, 0.0])
+    assert hit is not None
+    face, point = hit
+    np.testing.assert_allclose(point, [0.1, 0.0, 0.0], atol=1e-5)
+    tri = m.vertices[m.faces[face]]
+    assert tri[:, 0].min() - 1e-9 <= 0.1 <= tri[:, 0].max() + 1e-9
+    assert S.pick(m, vp, [0.99, 0.99]) is None  # off the 2 x 2 plane
+    # on a sphere the ray hits the near side
+    ico = trimesh.creation.icosphere(subdivisions=3, radius=1.0)
+    sph = Mesh(ico.vertices, ico.faces)
+    vp = S.perspective(45.0, 1.0, 0.01, 100.0) @ S.look_at([0, 0, 4], [0, 0, 0])
+    _, p = S.pick(sph, vp, [0.0, 0.0])
+    assert p[2] > 0.98

@@ -81,8 +81,8 @@ class WarpCurveEditor:
         self.handles.observe(self._on_drag, names=["x", "y"])
         self.handles.on_drag_end(self._on_drag_end)
         self.handles.on_drag_start(self._on_drag_start)
-        ax = bq.Axis(scale=xs, label="raw W  (D_falloff / (D_focal + D_falloff))", num_ticks=5)
-        ay = bq.Axis(scale=ys, orientation="vertical", label="warped W", num_ticks=5)
+        ax = bq.Axis(scale=xs, label="raw W  (D_falloff / (D_focal + D_falloff))", tick_values=[0, 0.25, 0.5, 0.75, 1])
+        ay = bq.Axis(scale=ys, orientation="vertical", label="warped W", tick_values=[0, 0.25, 0.5, 0.75, 1])
         self.figure = bq.Figure(
             marks=[self.identity, self.polygon, self.line, self.handles],
             axes=[ax, ay],
@@ -91,6 +91,8 @@ class WarpCurveEditor:
             min_aspect_ratio=0.6,
             max_aspect_ratio=2.0,
             animation_duration=0,
+            padding_x=0.0,
+            padding_y=0.0,
         )
         self.figure.add_class("falloff-curve")
         self.preset = W.ToggleButtons(

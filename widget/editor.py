@@ -9,6 +9,7 @@ fast drag never queues stale work.
 
 from __future__ import annotations
 
+import collections
 import os
 import threading
 import time
@@ -46,12 +47,13 @@ _CSS = """
 def _as_rig(model: Any) -> Rig:
     if isinstance(model, Rig):
         return model
+    # a rig the editor makes itself anchors: with one deformer the remainder keeps the rest pose
     if isinstance(model, Mesh):
-        return Rig(model)
+        return Rig(model, blend="anchor")
     if isinstance(model, str | os.PathLike):
-        return Rig(Mesh.load(model))
+        return Rig(Mesh.load(model), blend="anchor")
     if hasattr(model, "vertices") and hasattr(model, "faces"):
-        return Rig(Mesh.from_trimesh(model))
+        return Rig(Mesh.from_trimesh(model), blend="anchor")
     raise TypeError(f"WeightEditor needs a Rig, a Mesh or a mesh file path, got {type(model).__name__}")
 
 
@@ -61,7 +63,7 @@ class WeightEditor(W.VBox):
     Parameters
     ----------
     model : Rig, Mesh or path
-        What to edit. A Mesh or a path gets a new Rig with one deformer.
+        What to edit. A Mesh or a path gets a new Rig (blend "anchor") with one deformer.
     width, height : int
         Viewport size in pixels.
 
@@ -109,6 +111,8 @@ class WeightEditor(W.VBox):
         self._deformed_shown = False
         self._hover_vertex: int | None = None
         self._preview: np.ndarray | None = None
+        #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
+        self.events: collections.deque = collections.deque(maxlen=400)
 
         self.viewport = Viewport(self.mesh, width=width, height=height)
         self.curve = WarpCurveEditor(on_change=self._on_warp_change)
@@ -146,7 +150,7 @@ class WeightEditor(W.VBox):
                 "Click the surface: selects the vertices inside a ball of the radius",
                 "Click the surface: selects the vertices inside a cube of the radius",
             ],
-            style={"button_width": "70px"},
+            style={"button_width": "82px"},
         )
         self.tool_buttons.add_class("falloff-tool")
         scale = float(self.mesh.scale) or 1.0
@@ -172,7 +176,7 @@ class WeightEditor(W.VBox):
             options=(("Add", "add"), ("Subtract", "subtract")),
             value="add",
             tooltips=["Add the selection to the target region", "Remove the selection from it"],
-            style={"button_width": "72px"},
+            style={"button_width": "84px"},
         )
 
         def button(label: str, icon: str, tip: str, fn: Any, cls: str, width: str = "78px") -> W.Button:
@@ -198,7 +202,7 @@ class WeightEditor(W.VBox):
                 "Every deformer in its color, shaded by its weight, mixed where they overlap",
                 "Move the active deformer's control with the sliders and see the deformation",
             ],
-            style={"button_width": "76px"},
+            style={"button_width": "88px"},
         )
         self.display_buttons.add_class("falloff-display")
         self.gradations_box = W.Checkbox(
@@ -210,7 +214,7 @@ class WeightEditor(W.VBox):
         )
         self.wire_box = W.Checkbox(value=False, description="Wireframe", indent=False, layout=W.Layout(width="100px"))
         self.reset_button = button(
-            "Reset view", "crosshairs", "Frame the whole mesh", self.reset_view, "falloff-reset", width="104px"
+            "Reset view", "crosshairs", "Frame the whole mesh", self.reset_view, "falloff-reset", width="116px"
         )
         # deformed-mode control sliders
         self.pose_sliders = []
@@ -269,8 +273,7 @@ class WeightEditor(W.VBox):
         vp.screen_down.observe(self._on_screen_down, names="uv")
         vp.screen_move.observe(self._on_screen_move, names="uv")
         vp.screen_up.observe(self._on_screen_up, names="uv")
-        vp.mesh_down.observe(self._on_mesh_down, names="point")
-        vp.mesh_move.observe(self._on_mesh_move, names="point")
+        vp.screen_leave.observe(self._on_screen_leave, names="uv")
 
         sep = W.HTML("<span style='color:#bbb;margin:0 4px'>|</span>")
         toolbar1 = W.HBox(
@@ -561,10 +564,15 @@ class WeightEditor(W.VBox):
         self._txn_timer.start()
 
     # ================================================================== mouse
+    def _pick(self, ndc: np.ndarray) -> tuple[int, np.ndarray] | None:
+        """The surface point under the mouse, ray cast in Python through the synced camera."""
+        return S.pick(self.mesh, self.viewport.view_projection(), ndc)
+
     def _on_screen_down(self, change: dict) -> None:
         uv = change["new"]
         if list(uv) == _SENTINEL_UV:
             return
+        self.events.append((time.perf_counter(), "down"))
         self.viewport.screen_down.uv = _SENTINEL_UV  # so an identical next click still reports
         self._button_down = True
         if self.mode != "paint":
@@ -572,59 +580,75 @@ class WeightEditor(W.VBox):
         ndc = self.viewport.uv_to_ndc(uv)
         if self.tool in ("marquee", "lasso"):
             self._shape = [ndc]
-
-    def _on_mesh_down(self, change: dict) -> None:
-        picker = self.viewport.mesh_down
-        face = picker.faceIndex
-        if face is None or self.mode != "paint":
             return
-        point = list(change["new"])
-        picker.point = [0.0, 0.0, 0.0]
-        picker.faceIndex = None
-        if self.tool == "brush":
+        hit = self._pick(ndc)
+        if self.tool == "brush":  # a stroke may start off the mesh and paint once it reaches it
             self._open_txn("brush stroke")
             self.stroke_samples = 0
+            self._last_dab = None
+        if hit is None:
+            return
+        face, point = hit
+        if self.tool == "brush":
+            self._last_dab = point
             self._dab(point, face)
         elif self.tool in ("sphere", "box"):
             self.viewport.show_marker(self.tool, point, float(self.radius.value))
             self.select_primitive(self.tool, point)
 
     def _on_screen_move(self, change: dict) -> None:
-        if not (self._button_down and self.mode == "paint" and self.tool in ("marquee", "lasso") and self._shape):
+        uv = change["new"]
+        if list(uv) == _SENTINEL_UV:
             return
-        ndc = self.viewport.uv_to_ndc(change["new"])
-        if self.tool == "marquee":
-            a = self._shape[0]
-            self._shape = [a, ndc]
-            rect = np.array([a, [ndc[0], a[1]], ndc, [a[0], ndc[1]]])
-            self.viewport.set_outline(rect)
-        else:
-            if np.linalg.norm(ndc - self._shape[-1]) > 0.01:
+        ndc = self.viewport.uv_to_ndc(uv)
+        painting = self._button_down and self.mode == "paint"
+        if painting and self.tool in ("marquee", "lasso"):
+            if not self._shape:
+                return
+            if self.tool == "marquee":
+                a = self._shape[0]
+                self._shape = [a, ndc]
+                rect = np.array([a, [ndc[0], a[1]], ndc, [a[0], ndc[1]]])
+                self.viewport.set_outline(rect)
+            elif np.linalg.norm(ndc - self._shape[-1]) > 0.01:
                 self._shape.append(ndc)
                 self.viewport.set_outline(np.array(self._shape), closed=False)
-
-    def _on_mesh_move(self, change: dict) -> None:
-        picker = self.viewport.mesh_move
-        face = picker.faceIndex
-        if face is None:
             return
-        point = list(change["new"])
+        hit = self._pick(ndc)
+        if hit is None:
+            return
+        face, point = hit
         if self.mode == "paint" and self.tool in ("brush", "sphere", "box"):
             self.viewport.show_marker("box" if self.tool == "box" else "sphere", point, float(self.radius.value))
-        if self._button_down and self.mode == "paint" and self.tool == "brush" and self._txn is not None:
-            self._dab(point, face)
+        if painting and self.tool == "brush" and self._txn is not None:
+            self._stroke_to(point, face)
         self._hover(point, face)
+
+    def _stroke_to(self, point: np.ndarray, face: int) -> None:
+        """Dab along the segment from the last dab, so a fast drag leaves no gaps."""
+        r = float(self.radius.value)
+        last = getattr(self, "_last_dab", None)
+        if last is not None:
+            gap = float(np.linalg.norm(point - last))
+            steps = min(int(gap / (0.5 * r)), 16)
+            for k in range(1, steps + 1):
+                mid = last + (point - last) * (k / (steps + 1))
+                self._dab(mid, None)
+        self._last_dab = point
+        self._dab(point, face)
 
     def _on_screen_up(self, change: dict) -> None:
         uv = change["new"]
         if list(uv) == _SENTINEL_UV:
             return
+        self.events.append((time.perf_counter(), "up"))
         self.viewport.screen_up.uv = _SENTINEL_UV
         self._button_down = False
         if self.mode != "paint":
             return
         ndc = self.viewport.uv_to_ndc(uv)
         if self.tool == "brush":
+            self._last_dab = None
             self._commit_txn()
         elif self.tool == "marquee" and self._shape:
             a = self._shape[0]
@@ -639,16 +663,28 @@ class WeightEditor(W.VBox):
             if len(poly) >= 3:
                 self.select_lasso(poly)
 
+    def _on_screen_leave(self, change: dict) -> None:
+        """The mouse left the canvas: a brush stroke ends (its release may happen outside)."""
+        if list(change["new"]) == _SENTINEL_UV:
+            return
+        self.viewport.screen_leave.uv = _SENTINEL_UV
+        if self.tool == "brush":
+            self.viewport.show_marker(None)
+        if self._button_down and self.tool == "brush":
+            self._button_down = False
+            self._last_dab = None
+            self._commit_txn()
+
     def _end_gesture(self) -> None:
         self._button_down = False
         self._shape = []
         self.viewport.set_outline(None)
         self._commit_txn()
 
-    def _dab(self, point: Any, face: int) -> None:
+    def _dab(self, point: Any, face: int | None) -> None:
         t0 = time.perf_counter()
         self.stroke_samples += 1
-        self._last_dab_t = t0
+        self.events.append((t0, "dab"))
         self.paint_at(point, face)
 
     # ================================================================== warp curve, control sliders
@@ -747,11 +783,13 @@ class WeightEditor(W.VBox):
     def _recompute(self, first: bool = False) -> None:
         t0 = time.perf_counter()
         k = len(self.rig)
-        if first and k:
+        if first:
             self._progress(0.0, "first precompute")
+            S.pick(self.mesh, self.viewport.view_projection(), [0.0, 0.0])  # builds the ray-casting scene
+            self._progress(0.3)
             for i in range(k):  # warm the per-deformer caches, one step of the bar each
                 self.rig.deformer_weights(i)
-                self._progress((i + 1) / k)
+                self._progress(0.3 + 0.7 * (i + 1) / k)
         rgb, positions = self.colors_for(self.display)
         vp = self.viewport
         if positions is not None:
@@ -769,6 +807,7 @@ class WeightEditor(W.VBox):
             else:
                 vp.set_colors(rgb)
         self.draws += 1
+        self.events.append((time.perf_counter(), f"draw {self.display}"))
         self.last_recompute_ms = (time.perf_counter() - t0) * 1000.0
         self.last_error = None
         self._progress(None)
@@ -791,15 +830,14 @@ class WeightEditor(W.VBox):
         if display == "weights":
             if active is None:
                 return C.weights_colors(np.zeros(n)), None
-            w = rig.weights()[:, rig.index(active)]
-            return C.weights_colors(w), None
-        w = rig.weights()
+            return C.weights_colors(rig.deformer_weights(active)), None
+        # each deformer shaded by its own weight; the blend mode shows in the deformation
         visible = [not h for h in rig.hidden]
-        rgb = C.blend_colors(w, rig.colors, gradations=self.gradations, visible=visible)
+        rgb = C.blend_colors(rig.raw_weights(), rig.colors, gradations=self.gradations, visible=visible)
         if display == "blend":
             return rgb, None
         if display == "deformed":
-            return rgb, rig.deform(weights=w)
+            return rgb, rig.deform()
         raise ValueError(f"unknown display {display!r}; use regions, weights, blend or deformed")
 
     # ================================================================== hover readout

@@ -175,14 +175,14 @@ class DeformerPanel:
             value=hidden,
             icon="eye-slash" if hidden else "eye",
             tooltip="Hide / show in the blend view",
-            layout=W.Layout(width="36px"),
+            layout=W.Layout(width="44px"),
         )
         eye.observe(lambda c: self._forward(ed.set_hidden, name, c["new"]), names="value")
         lock = W.ToggleButton(
             value=locked,
             icon="lock" if locked else "unlock",
             tooltip="Lock / unlock its weights",
-            layout=W.Layout(width="36px"),
+            layout=W.Layout(width="44px"),
         )
         lock.observe(lambda c: self._forward(ed.set_locked, name, c["new"]), names="value")
         return W.HBox([pick, swatch, eye, lock], layout=W.Layout(align_items="center"))

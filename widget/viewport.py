@@ -2,9 +2,10 @@
 
 Besides the mesh, the camera carries an invisible *screen plane* that exactly covers the view;
 pickers on it report where the mouse is in normalized device coordinates (its hit ``uv``) even
-off the mesh, which is what the marquee and lasso need. Mouse-down / move / up pickers on the
-plane and on the mesh give the editor button state and surface hits (a pythreejs ``Picker`` only
-reports hits, never button state).
+off the mesh, which is what the marquee and lasso need. Mouse-down / move / up / leave pickers on
+the plane give the editor the button state (a pythreejs ``Picker`` only
+reports hits, never button state); the editor ray casts the surface hit itself in Python
+(:func:`falloff.engine.selection.pick`) through the synced camera.
 """
 
 from __future__ import annotations
@@ -96,7 +97,7 @@ class Viewport:
         self.wireframe = p3.Mesh(geometry=self.geometry, material=self.wire_material, visible=False, name="wire")
         # a translucent marker for the sphere / box primitive
         self.marker_material = p3.MeshBasicMaterial(
-            color="#2f7de1", wireframe=True, transparent=True, opacity=0.55, depthWrite=False
+            color="#202020", wireframe=True, transparent=True, opacity=0.3, depthWrite=False
         )
         self.marker = p3.Mesh(
             geometry=p3.SphereBufferGeometry(radius=1.0, widthSegments=20, heightSegments=12),
@@ -149,19 +150,11 @@ class Viewport:
         self.screen_down = p3.Picker(controlling=self.screen_plane, event="mousedown")
         self.screen_move = p3.Picker(controlling=self.screen_plane, event="mousemove")
         self.screen_up = p3.Picker(controlling=self.screen_plane, event="mouseup")
-        self.mesh_down = p3.Picker(controlling=self.surface, event="mousedown")
-        self.mesh_move = p3.Picker(controlling=self.surface, event="mousemove")
+        self.screen_leave = p3.Picker(controlling=self.screen_plane, event="mouseleave")
         self.renderer = p3.Renderer(
             camera=self.camera,
             scene=self.scene,
-            controls=[
-                self.orbit,
-                self.screen_down,
-                self.mesh_down,
-                self.screen_move,
-                self.mesh_move,
-                self.screen_up,
-            ],
+            controls=[self.orbit, self.screen_down, self.screen_move, self.screen_up, self.screen_leave],
             width=self.width,
             height=self.height,
             antialias=True,
@@ -172,7 +165,11 @@ class Viewport:
     # ------------------------------------------------------------------ camera
     def reset_view(self) -> None:
         """Frame the whole mesh, looking down -Z with +Y up."""
-        dist = 0.5 * self.scale / math.tan(math.radians(self.fov) / 2.0) * 1.05
+        lo, hi = self.mesh.vertices.min(axis=0), self.mesh.vertices.max(axis=0)
+        half = (hi - lo) / 2.0
+        t = math.tan(math.radians(self.fov) / 2.0)
+        aspect = self.width / self.height
+        dist = max(half[1] / t, half[0] / (t * aspect)) * 1.12 + half[2]
         eye = self.center + np.array([0.0, 0.0, dist])
         with self.camera.hold_sync():
             self.camera.position = eye.tolist()

@@ -1,0 +1,172 @@
+"""A real JupyterLab, a headless Chromium driven by Playwright, and helpers to drive the editor.
+
+The server runs on a free localhost port with its own Jupyter config, data, runtime and IPython
+dirs (nothing of the user's settings is read or written). The browser is the system Chromium
+(``FALLOFF_CHROMIUM``, else ``/usr/bin/chromium``, else Playwright's own) with WebGL on SwiftShader.
+Screenshots go to ``test-artifacts/browser/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import nbformat
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+ARTIFACTS = ROOT / "test-artifacts" / "browser"
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-gl=angle",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--ignore-gpu-blocklist",
+]
+VIEWPORT = {"width": 1440, "height": 1000}
+
+
+def meshes_dir() -> Path:
+    """The shared test meshes (``FALLOFF_MESHES`` or ``../shared/meshes`` beside the repository)."""
+    env = os.environ.get("FALLOFF_MESHES")
+    return Path(env) if env else (ROOT.parent / "shared" / "meshes")
+
+
+def chromium_path() -> str | None:
+    env = os.environ.get("FALLOFF_CHROMIUM")
+    if env:
+        return env
+    for p in ("/usr/bin/chromium", "/usr/bin/chromium-browser"):
+        if os.path.exists(p):
+            return p
+    return None  # Playwright's own browser (`playwright install chromium`)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_notebook(path: Path, mesh: Path, width: int = 640, height: int = 480) -> None:
+    """The notebook a person would write: load a mesh into a Rig and show the editor."""
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [
+        nbformat.v4.new_markdown_cell(f"# Weight editor on `{mesh.name}`"),
+        nbformat.v4.new_code_cell(
+            "from falloff.engine import Mesh, Rig\n"
+            "from falloff.widget import WeightEditor\n\n"
+            f"rig = Rig(Mesh.load({str(mesh)!r}))\n"
+            f"editor = WeightEditor(rig, width={width}, height={height})\n"
+            "editor"
+        ),
+    ]
+    nbformat.write(nb, str(path))
+
+
+@pytest.fixture(scope="session")
+def lab(tmp_path_factory):
+    """A running JupyterLab server: yields ``{"url", "root"}``."""
+    base = tmp_path_factory.mktemp("jupyter")
+    root = base / "work"
+    root.mkdir()
+    env = dict(os.environ)
+    for name in ("config", "data", "runtime", "ipython"):
+        (base / name).mkdir()
+    env.update(
+        JUPYTER_CONFIG_DIR=str(base / "config"),
+        JUPYTER_DATA_DIR=str(base / "data"),
+        JUPYTER_RUNTIME_DIR=str(base / "runtime"),
+        IPYTHONDIR=str(base / "ipython"),
+        JUPYTER_PLATFORM_DIRS="1",
+        PYDEVD_DISABLE_FILE_VALIDATION="1",
+    )
+    # silence the news popup: a default-settings override in the isolated config dir
+    labconfig = base / "config" / "labconfig"
+    labconfig.mkdir(parents=True)
+    payload = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False}}
+    (labconfig / "default_setting_overrides.json").write_text(json.dumps(payload))
+    env["JUPYTERLAB_SETTINGS_DIR"] = str(base / "config" / "lab-user-settings")
+    env["JUPYTERLAB_WORKSPACES_DIR"] = str(base / "config" / "lab-workspaces")
+    port = _free_port()
+    log = open(base / "lab.log", "w")  # noqa: SIM115 - kept open for the server's life
+    cmd = [
+        sys.executable,
+        "-m",
+        "jupyterlab",
+        "--no-browser",
+        "--ip=127.0.0.1",
+        f"--port={port}",
+        "--allow-root",
+        "--ServerApp.token=",
+        "--ServerApp.password=",
+        "--ServerApp.disable_check_xsrf=True",
+        "--LabApp.expose_app_in_browser=True",
+        f"--ServerApp.root_dir={root}",
+    ]
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(url + "/api/status", timeout=2) as r:
+                if r.status == 200:
+                    break
+        except OSError:
+            pass
+        if proc.poll() is not None or time.monotonic() > deadline:
+            log.flush()
+            raise RuntimeError("JupyterLab did not start:\n" + (base / "lab.log").read_text()[-4000:])
+        time.sleep(0.3)
+    yield {"url": url, "root": root, "log": base / "lab.log"}
+    proc.terminate()
+    try:
+        proc.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    log.close()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        exe = chromium_path()
+        kwargs = {"headless": True, "args": CHROMIUM_FLAGS}
+        if exe:
+            kwargs["executable_path"] = exe
+        b = p.chromium.launch(**kwargs)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="session")
+def artifacts() -> Path:
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    return ARTIFACTS
+
+
+def copy_mesh(lab: dict, name: str) -> Path:
+    src = meshes_dir() / name
+    if not src.exists():
+        raise FileNotFoundError(f"test mesh {src} not found; set FALLOFF_MESHES to the shared meshes folder")
+    dst = Path(lab["root"]) / name
+    if not dst.exists():
+        shutil.copy(src, dst)
+    return dst

@@ -1,0 +1,216 @@
+"""Drive a notebook in JupyterLab the way a person does, and read the kernel's state back.
+
+``LabPage`` opens a notebook, runs it, finds the editor's canvas, moves the real mouse over it,
+runs code in the notebook's own kernel (through the Jupyter server, as the frontend does) and
+takes screenshots.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+_FIND_PANEL = """
+(path) => Array.from(window.jupyterapp.shell.widgets('main'))
+    .find(w => w.context && w.context.path.endsWith(path))
+"""
+
+_KERNEL_STATUS = f"""
+(path) => {{
+    const w = ({_FIND_PANEL})(path);
+    const k = w && w.sessionContext.session && w.sessionContext.session.kernel;
+    return k ? k.status : null;
+}}
+"""
+
+_EXECUTE = f"""
+async ([path, code]) => {{
+    const w = ({_FIND_PANEL})(path);
+    const kernel = w.sessionContext.session.kernel;
+    const future = kernel.requestExecute({{code, silent: false, store_history: false}});
+    let out = '';
+    let err = null;
+    future.onIOPub = (msg) => {{
+        const t = msg.header.msg_type;
+        if (t === 'stream') out += msg.content.text;
+        else if (t === 'error') err = msg.content.ename + ': ' + msg.content.evalue;
+    }};
+    await future.done;
+    return {{out, err}};
+}}
+"""
+
+
+class KernelError(RuntimeError):
+    pass
+
+
+class LabPage:
+    """One browser page with one notebook open in JupyterLab."""
+
+    def __init__(self, browser: Any, url: str, notebook: str, artifacts: Path, viewport: dict) -> None:
+        self.context = browser.new_context(viewport=viewport)
+        self.page = self.context.new_page()
+        self.console: list[str] = []
+        self.page.on("console", lambda m: self.console.append(f"{m.type}: {m.text}"))
+        self.page.on("pageerror", lambda e: self.console.append(f"pageerror: {e}"))
+        self.url = url
+        self.notebook = notebook
+        self.artifacts = artifacts
+
+    # ------------------------------------------------------------------ notebook
+    def open_and_run(self, timeout: float = 120.0) -> None:
+        p = self.page
+        p.goto(f"{self.url}/lab/tree/{self.notebook}?reset", wait_until="domcontentloaded")
+        p.wait_for_selector(".jp-Notebook", timeout=timeout * 1000)
+        p.wait_for_function("() => window.jupyterapp !== undefined", timeout=timeout * 1000)
+        self.wait_idle(timeout)
+        # a wide notebook: close the file browser
+        p.evaluate(
+            "() => { const s = window.jupyterapp.shell; if (!s.leftCollapsed) "
+            "window.jupyterapp.commands.execute('application:toggle-left-area'); }"
+        )
+        p.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
+        deadline = time.monotonic() + timeout
+        while True:
+            prompts = p.eval_on_selector_all(
+                ".jp-CodeCell .jp-InputPrompt", "els => els.map(e => e.textContent.trim())"
+            )
+            if prompts and all(t.startswith("[") and t[1:-2].strip().isdigit() for t in prompts):
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"cells did not finish: {prompts}")
+            time.sleep(0.2)
+        errors = p.eval_on_selector_all(".jp-OutputArea-output[data-mime-type*='error']", "e => e.length")
+        if errors:
+            text = p.inner_text(".jp-OutputArea-output[data-mime-type*='error']")
+            raise KernelError(f"the notebook raised:\n{text[-3000:]}")
+        try:
+            p.wait_for_selector(".falloff-viewport canvas", timeout=timeout * 1000)
+        except Exception:
+            p.screenshot(path=str(self.artifacts / f"failed-open-{Path(self.notebook).stem}.png"), full_page=True)
+            raise
+
+    def wait_idle(self, timeout: float = 60.0) -> None:
+        deadline = time.monotonic() + timeout
+        while self.page.evaluate(_KERNEL_STATUS, self.notebook) != "idle":
+            if time.monotonic() > deadline:
+                raise TimeoutError("kernel never became idle")
+            time.sleep(0.2)
+
+    def run(self, code: str) -> str:
+        """Run ``code`` in the notebook's kernel; return its printed output."""
+        r = self.page.evaluate(_EXECUTE, [self.notebook, code])
+        if r["err"]:
+            raise KernelError(f"{r['err']}\n--- code ---\n{code}")
+        return r["out"]
+
+    def value(self, expr: str, settle: bool = True) -> Any:
+        """Evaluate a Python expression in the kernel (after the editor has drawn) and return it."""
+        pre = "editor.wait(60)\n" if settle else ""
+        out = self.run(f"{pre}import json as _j\nprint(_j.dumps({expr}))")
+        return json.loads(out.strip().splitlines()[-1])
+
+    # ------------------------------------------------------------------ viewport
+    @property
+    def canvas(self) -> Any:
+        return self.page.locator(".falloff-viewport canvas").first
+
+    def canvas_box(self) -> dict:
+        c = self.canvas
+        c.scroll_into_view_if_needed()
+        return c.bounding_box()
+
+    def to_page(self, px: Any) -> list[tuple[float, float]]:
+        """Canvas pixel coordinates -> page coordinates."""
+        box = self.canvas_box()
+        return [(box["x"] + float(x), box["y"] + float(y)) for x, y in np.asarray(px).reshape(-1, 2)]
+
+    def stroke(self, canvas_px: Any, steps: int = 3, pause: float = 0.03) -> None:
+        """Press, drag through the points, release: a brush stroke as a hand makes it."""
+        pts = self.to_page(canvas_px)
+        m = self.page.mouse
+        m.move(*pts[0])
+        time.sleep(pause)
+        m.down()
+        for p in pts[1:]:
+            m.move(*p, steps=steps)
+            time.sleep(pause)
+        m.up()
+
+    def drag(self, start: tuple[float, float], end: tuple[float, float], steps: int = 8) -> None:
+        """Drag in page coordinates."""
+        m = self.page.mouse
+        m.move(*start)
+        m.down()
+        m.move(*end, steps=steps)
+        m.up()
+
+    def click_button(self, container_class: str, label: str) -> None:
+        """Click the button labelled ``label`` inside the widget with ``container_class``."""
+        b = self.page.locator(f".{container_class} button", has_text=label).first
+        b.scroll_into_view_if_needed()
+        b.click()
+
+    def click(self, selector: str) -> None:
+        """Click the first element matching ``selector``."""
+        b = self.page.locator(selector).first
+        b.scroll_into_view_if_needed()
+        b.click()
+
+    def snap(self, name: str) -> Image.Image:
+        """Screenshot the viewport canvas (kept as ``<name>.png``) and return it."""
+        self.canvas.scroll_into_view_if_needed()
+        png = self.canvas.screenshot()
+        (self.artifacts / f"{name}.png").write_bytes(png)
+        return Image.open(io.BytesIO(png)).convert("RGB")
+
+    def snap_page(self, name: str) -> None:
+        """Screenshot the whole editor widget (kept as ``<name>.png``)."""
+        ed = self.page.locator(".falloff-editor").first
+        ed.scroll_into_view_if_needed()
+        ed.screenshot(path=str(self.artifacts / f"{name}.png"))
+
+    def close(self) -> None:
+        (self.artifacts / f"console-{Path(self.notebook).stem}.txt").write_text("\n".join(self.console))
+        self.context.close()
+
+
+# ---------------------------------------------------------------------- pixel analysis
+def hsv(img: Image.Image) -> np.ndarray:
+    """(h, w, 3) HSV in [0, 1] (hue in turns)."""
+    return np.asarray(img.convert("HSV"), dtype=np.float64) / 255.0
+
+
+def count_hue(img: Image.Image, hue_deg: float, tol_deg: float = 15.0, min_sat: float = 0.35) -> int:
+    """Pixels of a saturated color within ``tol_deg`` of a hue."""
+    a = hsv(img)
+    h = a[..., 0] * 360.0
+    dh = np.abs((h - hue_deg + 180.0) % 360.0 - 180.0)
+    return int(np.sum((dh <= tol_deg) & (a[..., 1] >= min_sat) & (a[..., 2] >= 0.15)))
+
+
+def count_dark(img: Image.Image, max_value: float = 0.3) -> int:
+    """Near-black pixels (high weights in the weights display)."""
+    a = hsv(img)
+    return int(np.sum(a[..., 2] <= max_value))
+
+
+def count_foreground(img: Image.Image, background: tuple[int, int, int] = (0xEE, 0xF0, 0xF3)) -> int:
+    """Pixels that differ from the viewport background: the drawn mesh."""
+    a = np.asarray(img, dtype=np.int32)
+    return int(np.sum(np.abs(a - np.array(background)).sum(axis=2) > 24))
+
+
+def changed_pixels(a: Image.Image, b: Image.Image, threshold: int = 24) -> int:
+    x = np.asarray(a, dtype=np.int32)
+    y = np.asarray(b, dtype=np.int32)
+    if x.shape != y.shape:
+        return x.size
+    return int(np.sum(np.abs(x - y).sum(axis=2) > threshold))

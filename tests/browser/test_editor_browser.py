@@ -1,0 +1,243 @@
+"""The WeightEditor in a real JupyterLab, driven with the mouse in headless Chromium.
+
+One notebook (homer.obj, a humanoid) is opened and run once; the tests then act on it in order
+as a rigger would: paint a focal stroke, paint a falloff stroke, drag a warp-curve point, switch
+display modes, add a second deformer, undo. Each step checks the Rig in the kernel (masks,
+weights, history) and the canvas (colors counted in a screenshot, kept in test-artifacts/).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from .conftest import VIEWPORT, copy_mesh, write_notebook
+from .labpage import LabPage, changed_pixels, count_dark, count_foreground, count_hue
+
+pytestmark = pytest.mark.browser
+
+NOTEBOOK = "editor_homer.ipynb"
+FOCAL_HUE, FALLOFF_HUE = 6.0, 40.0  # widget.colors.FOCAL / FALLOFF
+
+
+@pytest.fixture(scope="module")
+def lab_page(lab, browser, artifacts):
+    mesh = copy_mesh(lab, "homer.obj")
+    write_notebook(lab["root"] / NOTEBOOK, mesh)
+    page = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
+    try:
+        page.open_and_run()
+        page.run(HELPERS)
+        yield page
+    finally:
+        page.close()
+
+
+# Test-side helpers run in the kernel: where on the canvas a visible vertex is.
+HELPERS = """
+import numpy as _np
+from falloff.engine import selection as _S
+def _visible_px(ndc_targets):
+    vp = editor.viewport
+    m = editor.mesh
+    vpm = vp.view_projection()
+    ndc, front = _S.project(m, vpm)
+    vis = _S.visible(m, vpm)
+    out = []
+    for t in ndc_targets:
+        d = _np.linalg.norm(ndc[:, :2] - _np.asarray(t), axis=1)
+        d[~vis] = _np.inf
+        for i in _np.argsort(d)[:200]:  # nearest visible vertex well inside the silhouette
+            hit = _S.pick(m, vpm, ndc[i, :2])
+            if hit is not None and _np.linalg.norm(hit[1] - m.vertices[i]) < 0.002 * m.scale:
+                break
+        out.append([int(i)] + vp.ndc_to_pixels(ndc[i, :2])[0].tolist())
+    return out
+"""
+
+
+def visible_points(page: LabPage, ndc_targets) -> tuple[list[int], np.ndarray]:
+    rows = page.value(f"_visible_px({[list(map(float, t)) for t in ndc_targets]})")
+    return [r[0] for r in rows], np.array([r[1:] for r in rows])
+
+
+def events(page: LabPage) -> str:
+    """The editor's recent mouse / draw events, compacted (for failure messages)."""
+    ev = page.value("[e[1] for e in editor.events]", settle=False)
+    out = []
+    for e in ev:
+        if out and out[-1][0] == e:
+            out[-1][1] += 1
+        else:
+            out.append([e, 1])
+    return " ".join(f"{e}x{n}" if n > 1 else e for e, n in out)
+
+
+def settle(page: LabPage) -> None:
+    page.page.wait_for_timeout(150)
+    page.value("editor.wait(60)")
+    page.page.wait_for_timeout(400)  # the recolor message reaches the browser and is drawn
+
+
+def test_editor_shows_the_mesh(lab_page):
+    img = lab_page.snap("01-initial")
+    lab_page.snap_page("01-initial-editor")
+    fg = count_foreground(img)
+    assert fg > 0.08 * img.width * img.height, "the mesh is not drawn (blank canvas)"
+    info = lab_page.value("[editor.mesh.n_vertices, editor.rig.names, editor.last_error]")
+    assert info == [6002, ["deformer1"], None]
+
+
+def test_paint_focal_stroke(lab_page):
+    p = lab_page
+    before = p.snap("02-before-focal")
+    p.click_button("falloff-mode", "Paint")
+    p.click_button("falloff-target", "Focal")
+    ids, px = visible_points(p, [(-0.02, 0.42), (0.0, 0.40), (0.02, 0.42), (0.04, 0.40)])
+    p.stroke(px)
+    settle(p)
+    st = p.value(
+        "dict(focal=editor.rig[0].focal.tolist(), history=editor.rig.history, err=editor.last_error,"
+        " w=editor.rig.deformer_weights(0).tolist())"
+    )
+    assert st["err"] is None
+    assert st["history"] == ["brush stroke"], ("one stroke must be one undo step", events(p))
+    focal = set(st["focal"])
+    assert len(focal) > 10
+    assert set(ids[:1]) <= focal and set(ids[-1:]) <= focal, "the stroke's ends were not painted"
+    w = np.array(st["w"])
+    assert np.all(w[list(focal)] == 1.0)
+    after = p.snap("02-after-focal")
+    assert count_hue(after, FOCAL_HUE) > 200 > count_hue(before, FOCAL_HUE)
+    assert changed_pixels(before, after) > 200
+
+
+def test_paint_falloff_stroke(lab_page):
+    p = lab_page
+    before = p.snap("03-before-falloff")
+    p.click_button("falloff-target", "Falloff")
+    ids, px = visible_points(p, [(-0.12, 0.30), (-0.06, 0.28), (0.0, 0.27), (0.06, 0.28), (0.12, 0.30)])
+    p.stroke(px)
+    settle(p)
+    st = p.value(
+        "dict(focal=len(editor.rig[0].focal), falloff=editor.rig[0].falloff.tolist(),"
+        " history=editor.rig.history, w=editor.rig.deformer_weights(0).tolist())"
+    )
+    assert st["history"] == ["brush stroke", "brush stroke"], events(p)
+    assert st["focal"] > 10
+    fall = np.array(st["falloff"])
+    assert len(fall) > 10 and set(ids) & set(fall.tolist())
+    w = np.array(st["w"])
+    inner = w[fall]
+    assert np.all((inner >= 0) & (inner <= 1)) and inner.max() > inner.min()
+    after = p.snap("03-after-falloff")
+    assert count_hue(after, FALLOFF_HUE) > 200 > count_hue(before, FALLOFF_HUE)
+    assert count_hue(after, FOCAL_HUE) > 100
+
+
+def test_weights_display(lab_page):
+    p = lab_page
+    before = p.snap("04-before-weights")
+    p.click_button("falloff-display", "Weights")
+    settle(p)
+    after = p.snap("04-weights")
+    assert p.value("editor.display") == "weights"
+    # weights display: gray ramp, focal (W = 1) darkest, no region colors left
+    assert count_hue(after, FOCAL_HUE) < 50 and count_hue(after, FALLOFF_HUE) < 50
+    assert count_dark(after) > 100
+    assert changed_pixels(before, after) > 200
+
+
+def test_drag_warp_curve_point(lab_page):
+    p = lab_page
+    p.click_button("falloff-warp-preset", "Custom")
+    settle(p)
+    before_w = np.array(p.value("editor.rig.deformer_weights(0).tolist()"))
+    before = p.snap("05-before-curve")
+    dots = p.page.locator(".falloff-curve path.dot")
+    assert dots.count() == 5
+    mid = dots.nth(2)
+    mid.scroll_into_view_if_needed()
+    box = mid.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    m = p.page.mouse
+    m.move(x, y)
+    m.down()
+    for k in range(1, 9):
+        m.move(x, y + 9 * k)  # drag down: warped W at raw 0.5 drops
+        time.sleep(0.05)
+    m.up()
+    settle(p)
+    st = p.value("dict(kind=editor.rig[0].warp.kind, pts=editor.rig[0].warp.points.tolist(), h=editor.rig.history)")
+    assert st["kind"] == "custom"
+    assert st["pts"][2][1] < 0.4, st["pts"]
+    assert st["h"][-2:] == ["warp deformer1", "warp curve"], st["h"]  # the preset, then one drag = one step
+    after_w = np.array(p.value("editor.rig.deformer_weights(0).tolist()"))
+    assert np.sum(after_w < before_w - 1e-6) > 10
+    after = p.snap("05-after-curve")
+    assert changed_pixels(before, after) > 50
+    p.page.locator(".falloff-curve").first.screenshot(path=str(p.artifacts / "05-curve-editor.png"))
+
+
+def test_blend_and_second_deformer(lab_page):
+    p = lab_page
+    p.click_button("falloff-display", "Blend")
+    settle(p)
+    one = p.snap("06-blend-one")
+    c0, c1 = p.value("editor.rig.colors") + [None]
+    p.click(".falloff-add-deformer")
+    settle(p)
+    st = p.value("[editor.rig.names, editor.active, editor.rig.colors]")
+    assert st[0] == ["deformer1", "deformer2"] and st[1] == "deformer2"
+    p.click_button("falloff-target", "Focal")
+    ids, px = visible_points(p, [(0.05, -0.1), (0.08, -0.12), (0.11, -0.14)])
+    p.stroke(px)
+    settle(p)
+    n2 = p.value("len(editor.rig['deformer2'].focal)")
+    assert n2 > 5
+    two = p.snap("06-blend-two")
+    hue0 = _hue(st[2][0])
+    hue1 = _hue(st[2][1])
+    assert count_hue(two, hue0, 12) > 100, "first deformer's color missing in blend view"
+    assert count_hue(two, hue1, 12) > 50 > count_hue(one, hue1, 12), "second deformer's color missing"
+    p.snap_page("06-editor-blend")
+    # undo: the second deformer's stroke goes away, in the rig and on the canvas
+    p.click(".falloff-undo")
+    settle(p)
+    assert p.value("len(editor.rig['deformer2'].focal)") == 0
+    undone = p.snap("07-after-undo")
+    assert count_hue(undone, hue1, 12) < 50
+    assert changed_pixels(two, undone) > 50
+
+
+def test_deformed_display_moves_the_mesh(lab_page):
+    p = lab_page
+    p.page.locator(".falloff-deformer-name", has_text="deformer1").first.click()
+    settle(p)
+    p.click_button("falloff-display", "Deformed")
+    ctl = p.page.locator(".falloff-deformers select").nth(1)
+    ctl.select_option(label="Joint (matrix)")
+    settle(p)
+    before = p.snap("08-before-deform")
+    handle = p.page.locator(".falloff-editor .widget-slider", has_text="Move Y").locator(".noUi-handle").first
+    handle.scroll_into_view_if_needed()
+    hb = handle.bounding_box()
+    p.drag((hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2), (hb["x"] + 60, hb["y"] + hb["height"] / 2))
+    settle(p)
+    moved = p.value(
+        "float(_np.abs(editor.viewport.position_attr.array - editor.mesh.vertices).max()),"
+        " float(_np.abs(editor.rig.deform() - editor.mesh.vertices).max())"
+    )
+    assert moved[0] > 0.01 and moved[1] > 0.01
+    after = p.snap("08-deformed")
+    p.snap_page("08-editor-deformed")
+    assert changed_pixels(before, after) > 100
+
+
+def _hue(hex_color: str) -> float:
+    import colorsys
+
+    r, g, b = (int(hex_color.lstrip("#")[i : i + 2], 16) / 255 for i in (0, 2, 4))
+    return colorsys.rgb_to_hsv(r, g, b)[0] * 360.0
