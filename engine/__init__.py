@@ -13,6 +13,7 @@ from __future__ import annotations
 from .deformer import Deformer, Evaluation
 from .distance import METRICS, distance_field
 from .errors import (
+    BlendError,
     ControlError,
     EmptyMeshError,
     ExportError,
@@ -22,6 +23,8 @@ from .errors import (
     MetricError,
     ProjectFileError,
     RegionError,
+    RigError,
+    UnknownDeformerError,
     WarpError,
 )
 from .mesh import Mesh
@@ -30,6 +33,7 @@ from .warp import Warp
 
 __all__ = [
     "METRICS",
+    "BlendError",
     "ControlError",
     "Deformer",
     "EmptyMeshError",
@@ -44,6 +48,8 @@ __all__ = [
     "RegionError",
     "Regions",
     "Rig",
+    "RigError",
+    "UnknownDeformerError",
     "Warp",
     "WarpError",
     "distance_field",

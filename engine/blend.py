@@ -23,15 +23,11 @@ from typing import Any
 
 import numpy as np
 
-from .errors import FalloffError
+from .errors import BlendError
 
 __all__ = ["BLEND_MODES", "BlendError", "blend", "rest_weight"]
 
 BLEND_MODES = ("normalize", "anchor", "none")
-
-
-class BlendError(FalloffError, ValueError):
-    """An unknown blend mode or a malformed weight matrix / lock list."""
 
 
 def _check_mode(mode: str) -> str:

@@ -46,3 +46,18 @@ class ProjectFileError(FalloffError, OSError):
 
 class ExportError(FalloffError, ValueError):
     """An export cannot be written as asked."""
+
+
+class BlendError(FalloffError, ValueError):
+    """An unknown blend mode or a malformed weight matrix / lock list."""
+
+
+class RigError(FalloffError, ValueError):
+    """A rig operation that cannot be done as asked (duplicate name, locked deformer, ...)."""
+
+
+class UnknownDeformerError(RigError, KeyError):
+    """No deformer of that name (or index) in the rig."""
+
+    def __str__(self) -> str:  # KeyError would repr() the message
+        return str(self.args[0]) if self.args else ""

@@ -39,23 +39,12 @@ from .blend import BLEND_MODES, BlendError
 from .blend import blend as blend_weights
 from .controls import Control, control_from_dict
 from .deformer import Deformer
-from .errors import FalloffError, RegionError
+from .errors import RegionError, RigError, UnknownDeformerError
 from .mesh import Mesh
 from .regions import as_indices
 from .warp import Warp
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
-
-
-class RigError(FalloffError, ValueError):
-    """A rig operation that cannot be done as asked (duplicate name, locked deformer, ...)."""
-
-
-class UnknownDeformerError(RigError, KeyError):
-    """No deformer of that name (or index) in the rig."""
-
-    def __str__(self) -> str:  # KeyError would repr() the message
-        return str(self.args[0]) if self.args else ""
 
 
 # Okabe & Ito's colour-blind-safe qualitative palette (minus black), reordered so neighbours
