@@ -32,6 +32,10 @@ EXAMPLES = ("spot",)
 
 _UIDS = itertools.count(1)
 _READABLE = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+#: Largest coordinate magnitude and smallest bounding-box diagonal accepted: inside this range every
+#: metric is scale-free (tested from 1e-30 to 1e40); outside, squared lengths overflow or underflow.
+MAX_COORDINATE = 1e40
+MIN_SIZE = 1e-30
 
 
 class DegenerateFacesWarning(UserWarning):
@@ -107,6 +111,14 @@ class Mesh:
             raise MeshError(
                 f"{int(bad.sum())} vertices have NaN or infinite coordinates (first: {first}); "
                 "fix or remove them before building weights"
+            )
+        big = float(np.abs(v).max())
+        size = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        if big > MAX_COORDINATE or 0.0 < size < MIN_SIZE:
+            raise MeshError(
+                f"the mesh is {size:.3g} units across with coordinates up to {big:.3g}; falloff computes exact "
+                f"distances for meshes from {MIN_SIZE:g} to {MAX_COORDINATE:g} units (beyond, squared lengths "
+                "overflow or underflow): rescale the vertices (e.g. to metres or millimetres) before loading"
             )
         f = _triangulate(faces)
         if f.size:
