@@ -447,8 +447,12 @@ def _one(con: sqlite3.Connection, sql: str, what: str, path: str) -> tuple:
 
 
 def _text(v: Any, what: str, path: str, limit: int = 1 << 20) -> str:
-    if not isinstance(v, str) or len(v) > limit:
+    if not isinstance(v, str):
         raise ProjectFileError(f"{path}: {what} must be text, got {type(v).__name__}; the file is damaged")
+    if len(v) > limit:
+        raise ProjectFileError(
+            f"{path}: {what} is {len(v)} characters long, more than falloff reads ({limit}); the file is damaged"
+        )
     return v
 
 
