@@ -29,13 +29,20 @@ HERE = Path(__file__).resolve().parent
 
 
 def ring_regions(mesh, seed: int, falloff_vertices: int, focal_frac: float = 0.3):
-    """A geodesic disc around ``seed``: focal inside ``focal_frac`` of its radius, falloff the rest."""
+    """A geodesic disc around ``seed``: focal inside ``focal_frac`` of its radius, falloff the rest.
+
+    The radius is searched so that the falloff ring holds about ``falloff_vertices`` vertices.
+    """
     from falloff.engine import distance_field
 
     d = distance_field(mesh, [seed], "surface")
-    order = np.sort(d[np.isfinite(d)])
-    # the radius whose disc holds about falloff_vertices / (1 - focal_frac^2) vertices
-    r = order[min(len(order) - 1, int(falloff_vertices / (1 - focal_frac**2)))]
+    finite = np.sort(d[np.isfinite(d)])
+    lo, hi = 0.0, float(finite[-1])
+    for _ in range(50):
+        r = 0.5 * (lo + hi)
+        count = np.searchsorted(finite, r) - np.searchsorted(finite, focal_frac * r)
+        lo, hi = (r, hi) if count < falloff_vertices else (lo, r)
+    r = hi
     return d, r, d < focal_frac * r, (d >= focal_frac * r) & (d < r)
 
 
