@@ -177,18 +177,23 @@ def resolve_regions(
     # the falloff boundary: unaffected neighbours of falloff vertices, found from the falloff side
     rows, cols = mesh.neighbors_of(fo_idx)
     fo_b[cols[un[cols]]] = True
+    if not mesh.n_faces:
+        # A point cloud has no edges: every point of a region is on its boundary, and the only
+        # metric ("space") ignores connectivity, so the cloud is one part, not one per point.
+        fc_b, fo_b = fc.copy(), un.copy()
     inferred: dict[int, str] = {}
     fields: dict[str, np.ndarray] = {}
     if not len(fo_idx):
         return Regions(fc, fo, un, fc_b, fo_b, inferred, fields)
 
-    labels = mesh.components
+    labels, k, sizes = mesh.components, mesh.n_components, mesh.component_sizes
+    if not mesh.n_faces:
+        labels, k, sizes = np.zeros(n, dtype=np.int64), 1, np.array([n])
     comps = np.unique(labels[fo_idx])
-    k = mesh.n_components
     n_fc = np.bincount(labels[fc_idx], minlength=k)
     n_fo = np.bincount(labels[fo_idx], minlength=k)
     has_fc = n_fc > 0
-    has_un = mesh.component_sizes > n_fc + n_fo
+    has_un = sizes > n_fc + n_fo
     need_focal = [c for c in comps if not has_fc[c] and has_un[c]]
     need_unaff = [c for c in comps if has_fc[c] and not has_un[c]]
     need_both = [c for c in comps if not has_fc[c] and not has_un[c]]
