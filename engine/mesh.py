@@ -168,16 +168,26 @@ class Mesh:
         except Exception as exc:  # trimesh raises many kinds of errors on broken files
             raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
         if isinstance(loaded, trimesh.Scene):
-            geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
-            if not geoms:
+            try:
+                geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+                loaded = trimesh.util.concatenate(geoms) if len(geoms) > 1 else geoms[0] if geoms else None
+            except Exception as exc:  # a damaged scene graph (bad transforms, buffers)
+                raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
+            if loaded is None:
                 raise MeshFileError(f"{p.name}: the file holds no triangle mesh")
-            loaded = trimesh.util.concatenate(geoms) if len(geoms) > 1 else geoms[0]
-        if not isinstance(loaded, trimesh.Trimesh):
+        if isinstance(loaded, trimesh.PointCloud):  # vertices only: a point cloud ("space" metric)
+            faces: Any = ()
+        elif isinstance(loaded, trimesh.Trimesh):
+            faces = loaded.faces
+        else:
             kind = type(loaded).__name__
             raise MeshFileError(f"{p.name}: holds a {kind}, not a triangle mesh")
         if len(loaded.vertices) == 0:
             raise EmptyMeshError(f"{p.name}: the file has no vertices")
-        mesh = cls(loaded.vertices, loaded.faces, name=p.stem)
+        try:
+            mesh = cls(loaded.vertices, faces, name=p.stem)
+        except MeshError as exc:
+            raise type(exc)(f"{p.name}: {exc}") from None
         mesh.source = str(p)
         return mesh
 
