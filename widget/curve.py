@@ -81,8 +81,13 @@ class WarpCurveEditor:
         self.handles.observe(self._on_drag, names=["x", "y"])
         self.handles.on_drag_end(self._on_drag_end)
         self.handles.on_drag_start(self._on_drag_start)
-        ax = bq.Axis(scale=xs, label="raw W  (D_falloff / (D_focal + D_falloff))", tick_values=[0, 0.25, 0.5, 0.75, 1])
-        ay = bq.Axis(scale=ys, orientation="vertical", label="warped W", tick_values=[0, 0.25, 0.5, 0.75, 1])
+        ax = bq.Axis(
+            scale=xs,
+            side="bottom",
+            label="raw W  (D_falloff / (D_focal + D_falloff))",
+            tick_values=[0, 0.25, 0.5, 0.75, 1],
+        )
+        ay = bq.Axis(scale=ys, side="left", label="warped W", tick_values=[0, 0.25, 0.5, 0.75, 1])
         self.figure = bq.Figure(
             marks=[self.identity, self.polygon, self.line, self.handles],
             axes=[ax, ay],
@@ -104,7 +109,7 @@ class WarpCurveEditor:
                 "B-spline through a draggable control polygon",
                 "Free curve through draggable points (monotone, no overshoot)",
             ],
-            style={"button_width": "72px"},
+            style={"button_width": "82px"},
             layout=W.Layout(margin="0 0 4px 0"),
         )
         self.preset.add_class("falloff-warp-preset")

@@ -219,9 +219,9 @@ class WeightEditor(W.VBox):
         # deformed-mode control sliders
         self.pose_sliders = []
         for label, lim, step in (
-            ("Move X", scale / 2, scale / 500),
-            ("Move Y", scale / 2, scale / 500),
-            ("Move Z", scale / 2, scale / 500),
+            ("Move X", scale / 4, scale / 1000),
+            ("Move Y", scale / 4, scale / 1000),
+            ("Move Z", scale / 4, scale / 1000),
             ("Rotate X", 180, 1),
             ("Rotate Y", 180, 1),
             ("Rotate Z", 180, 1),
@@ -252,7 +252,10 @@ class WeightEditor(W.VBox):
             ],
             layout=W.Layout(display="none", border="1px solid #dde", padding="4px", margin="4px 0"),
         )
-        self.readout = W.HTML(layout=W.Layout(min_height="38px"))
+        self.readout = W.HTML(
+            "<span style='color:#888'>hover the mesh to read D_focal, D_falloff and W</span>",
+            layout=W.Layout(min_height="38px"),
+        )
         self.readout.add_class("falloff-readout")
         self.status = W.HTML()
         self.status.add_class("falloff-status")
@@ -296,11 +299,15 @@ class WeightEditor(W.VBox):
             layout=W.Layout(flex_flow="row wrap", align_items="center"),
         )
         viewbar = W.HBox(
-            [W.HTML("<b>Show</b>&nbsp;"), self.display_buttons, self.gradations_box, self.wire_box, self.reset_button],
+            [W.HTML("<b>Show</b>&nbsp;"), self.display_buttons, self.gradations_box],
             layout=W.Layout(flex_flow="row wrap", align_items="center"),
         )
+        underbar = W.HBox(
+            [self.wire_box, self.reset_button],
+            layout=W.Layout(align_items="center", justify_content="flex-start"),
+        )
         left = W.VBox(
-            [viewbar, vp.renderer, self.readout, self.pose_box],
+            [viewbar, vp.renderer, underbar, self.readout, self.pose_box],
             layout=W.Layout(width=f"{vp.width + 8}px", flex="0 0 auto"),
         )
         right = W.VBox(
@@ -324,6 +331,8 @@ class WeightEditor(W.VBox):
             return
         self.active = name
         self._rest_control = None
+        self._hover_vertex = None
+        self.readout.value = "<span style='color:#888'>hover the mesh to read D_focal, D_falloff and W</span>"
         self._sync_from_rig()
         self.request_recompute()
 
@@ -358,10 +367,11 @@ class WeightEditor(W.VBox):
         old = self.active
         if old is None or not new_name or new_name == old:
             return
+        self.active = new_name  # before the rig reports the change, so the view follows the new name
         with self.lock:
-            ok = self._guard(lambda: self.rig.rename(old, new_name))
-        if ok:
-            self.active = new_name
+            self._guard(lambda: self.rig.rename(old, new_name))
+        if new_name not in self.rig:
+            self.active = old
         self._sync_from_rig()
 
     def set_color(self, name: str, color: str) -> None:
@@ -528,6 +538,9 @@ class WeightEditor(W.VBox):
         return self.worker.wait(timeout)
 
     def close(self) -> None:
+        """Stop the worker and close the widget (pending edits are committed)."""
+        if not hasattr(self, "worker"):  # __init__ failed
+            return super().close()
         self._commit_txn()
         self._unsubscribe()
         self.worker.close()

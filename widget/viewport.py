@@ -97,10 +97,10 @@ class Viewport:
         self.wireframe = p3.Mesh(geometry=self.geometry, material=self.wire_material, visible=False, name="wire")
         # a translucent marker for the sphere / box primitive
         self.marker_material = p3.MeshBasicMaterial(
-            color="#202020", wireframe=True, transparent=True, opacity=0.3, depthWrite=False
+            color="#202020", wireframe=True, transparent=True, opacity=0.22, depthWrite=False
         )
         self.marker = p3.Mesh(
-            geometry=p3.SphereBufferGeometry(radius=1.0, widthSegments=20, heightSegments=12),
+            geometry=p3.SphereBufferGeometry(radius=1.0, widthSegments=16, heightSegments=8),
             material=self.marker_material,
             visible=False,
         )
@@ -231,7 +231,7 @@ class Viewport:
         if kind == "box":
             geo = p3.BoxBufferGeometry(width=2.0, height=2.0, depth=2.0)
         else:
-            geo = p3.SphereBufferGeometry(radius=1.0, widthSegments=20, heightSegments=12)
+            geo = p3.SphereBufferGeometry(radius=1.0, widthSegments=16, heightSegments=8)
         if type(self.marker.geometry) is not type(geo):
             self.marker.geometry = geo
         with self.marker.hold_sync():

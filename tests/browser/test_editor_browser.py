@@ -227,8 +227,8 @@ def test_deformed_display_moves_the_mesh(lab_page):
     p.drag((hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2), (hb["x"] + 60, hb["y"] + hb["height"] / 2))
     settle(p)
     moved = p.value(
-        "float(_np.abs(editor.viewport.position_attr.array - editor.mesh.vertices).max()),"
-        " float(_np.abs(editor.rig.deform() - editor.mesh.vertices).max())"
+        "[float(_np.abs(editor.viewport.position_attr.array - editor.mesh.vertices).max()),"
+        " float(_np.abs(editor.rig.deform() - editor.mesh.vertices).max())]"
     )
     assert moved[0] > 0.01 and moved[1] > 0.01
     after = p.snap("08-deformed")

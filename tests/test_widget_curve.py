@@ -1,0 +1,82 @@
+"""Warp-curve editor state: presets, dragging (live and final), adding and removing points."""
+
+from __future__ import annotations
+
+import numpy as np
+from falloff.engine import Warp
+from falloff.widget.curve import WarpCurveEditor, sanitize_points
+
+
+def recorder():
+    calls = []
+    return calls, lambda warp, final: calls.append((warp, final))
+
+
+def test_sanitize_points_keeps_a_valid_polygon():
+    p = sanitize_points([[0.2, -0.5], [0.9, 0.5], [0.4, 0.7], [0.7, 1.5]], "custom")
+    assert p[0, 0] == 0.0 and p[-1, 0] == 1.0
+    assert np.all(np.diff(p[:, 0]) > 0)
+    assert p.min() >= 0.0 and p.max() <= 1.0
+    Warp.custom(p)  # accepted by the engine
+
+
+def test_presets_and_points():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)
+    assert ed.warp() == Warp.cubic() and not ed.editable
+    assert len(ed.handles.x) == 0  # no draggable points on the cubic
+    ed.preset.value = "bspline"  # what clicking the preset button does
+    assert calls[-1] == (Warp.bspline(Warp.default_points("bspline")), True)
+    assert ed.editable and len(ed.handles.x) == 4
+    np.testing.assert_allclose(ed.polygon.x, Warp.default_points("bspline")[:, 0])
+    # the drawn curve is the engine's warp
+    np.testing.assert_allclose(ed.line.y, Warp.bspline(Warp.default_points("bspline"))(np.asarray(ed.line.x)))
+
+
+def test_drag_is_live_then_final():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)
+    ed.set_preset("custom")
+    calls.clear()
+    # a bqplot drag updates x/y on the Scatter while the mouse moves (update_on_move)
+    x, y = np.array(ed.handles.x), np.array(ed.handles.y)
+    y[2] = 0.2
+    with ed.handles.hold_sync():
+        ed.handles.x, ed.handles.y = x, y
+    assert calls and calls[-1][1] is False
+    assert calls[-1][0].kind == "custom" and calls[-1][0].points[2, 1] == 0.2
+    assert ed.last_touched == 2
+    ed._on_drag_end(ed.handles, {"index": 2})
+    assert calls[-1][1] is True
+    # dragging a point past its neighbour keeps the order
+    ed.drag_point(1, 0.9, 0.5)
+    assert np.all(np.diff(ed.points[:, 0]) > 0)
+
+
+def test_add_and_remove_points():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)
+    ed.set_preset("linear")
+    ed.add_point()  # linear becomes custom with a point on the line
+    assert ed.kind == "custom" and ed.preset.value == "custom"
+    np.testing.assert_allclose(ed.points, [[0, 0], [0.5, 0.5], [1, 1]])
+    ed.add_point()  # in the widest gap, on the current curve
+    assert len(ed.points) == 4
+    x_new = ed.points[ed.last_touched, 0]
+    assert x_new in (0.25, 0.75)
+    ed.remove_point()
+    assert len(ed.points) == 3
+    ed.remove_point()
+    ed.remove_point()  # end points are never removed
+    assert len(ed.points) == 2
+    assert calls[-1][0] == ed.warp()
+
+
+def test_set_warp_shows_without_notifying():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)
+    w = Warp.custom([[0, 0], [0.3, 0.6], [1, 1]])
+    ed.set_warp(w)
+    assert calls == [] and ed.warp() == w and ed.preset.value == "custom"
+    ed.set_enabled(False)
+    assert ed.preset.disabled and not ed.handles.enable_move

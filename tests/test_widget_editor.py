@@ -1,0 +1,284 @@
+"""WeightEditor's Python side without a browser: construction, mouse gestures fed through the
+pickers as the browser would send them, display modes, readout, coalesced recomputes, errors."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from falloff.engine import Deformer, Mesh, Rig, Warp
+from falloff.engine import selection as S
+from falloff.widget import WeightEditor
+from falloff.widget import colors as C
+from falloff.widget.scheduler import Coalescer
+from falloff.widget.viewport import _PLANE_OVERSIZE
+
+from .geometry import MESHES, grid
+
+WOODY = MESHES / "woody.obj"
+
+
+def plane_rig() -> Rig:
+    v, f, _, _ = grid(21, 21, 2.0, 2.0)
+    return Rig(Mesh(v - [1.0, 1.0, 0.0], f), [Deformer("d")])
+
+
+def uv_of(ndc) -> list[float]:
+    """The screen-plane uv the browser reports for a mouse at ``ndc``."""
+    x, y = ndc
+    return [(x / _PLANE_OVERSIZE + 1) / 2, (y / _PLANE_OVERSIZE + 1) / 2]
+
+
+def ndc_of_vertex(ed: WeightEditor, i: int) -> np.ndarray:
+    ndc, _ = S.project(ed.mesh, ed.viewport.view_projection())
+    return ndc[i, :2]
+
+
+def gesture(ed: WeightEditor, points_ndc) -> None:
+    """Mouse down at the first point, moves through the rest, up at the last (as pickers report)."""
+    vp = ed.viewport
+    vp.screen_down.uv = uv_of(points_ndc[0])
+    for p in points_ndc[1:]:
+        vp.screen_move.uv = uv_of(p)
+    vp.screen_up.uv = uv_of(points_ndc[-1])
+    ed.wait()
+
+
+@pytest.fixture
+def editor():
+    ed = WeightEditor(plane_rig(), width=400, height=400)
+    ed.wait()
+    yield ed
+    ed.close()
+
+
+def test_accepts_rig_mesh_or_path():
+    ed = WeightEditor(str(WOODY))
+    assert ed.rig.names == ["deformer1"] and ed.rig.blend == "anchor"
+    assert ed.mesh.n_vertices == 694 and not ed.rig.can_undo
+    ed.close()
+    m = Mesh.load(WOODY)
+    ed = WeightEditor(m)
+    assert ed.mesh is m
+    ed.close()
+    with pytest.raises(TypeError):
+        WeightEditor(42)
+
+
+def test_first_draw_and_status(editor):
+    assert editor.draws >= 1 and editor.last_error is None
+    rgb = np.asarray(editor.viewport.color_attr.array)
+    np.testing.assert_allclose(rgb, np.tile(C.UNAFFECTED, (editor.mesh.n_vertices, 1)), atol=1e-6)
+    assert "441 vertices" in editor.status.value and "recompute" in editor.status.value
+
+
+def test_brush_stroke_is_one_undo_step(editor):
+    ed = editor
+    ed.set_mode("paint")
+    assert not ed.viewport.orbit.enabled
+    ed.radius.value = 0.15
+    a, b = 10 * 21 + 5, 10 * 21 + 15  # two vertices on the middle row, 1.0 apart
+    gesture(ed, [ndc_of_vertex(ed, a), ndc_of_vertex(ed, b)])
+    focal = set(ed.rig["d"].focal.tolist())
+    # the fast drag jumped 1.0 in one move: the stroke is filled in between
+    row = [10 * 21 + c for c in range(5, 16)]
+    assert set(row) <= focal
+    d = np.linalg.norm(ed.mesh.vertices[:, None, :] - ed.mesh.vertices[row][None], axis=2).min(axis=1)
+    assert not focal & set(np.flatnonzero(d > 0.15 + 1e-9).tolist())
+    assert ed.rig.history == ["brush stroke"]
+    rgb = np.asarray(ed.viewport.color_attr.array)
+    np.testing.assert_allclose(rgb[list(focal)], np.tile(C.FOCAL, (len(focal), 1)), atol=1e-6)
+    ed.undo()
+    assert len(ed.rig["d"].focal) == 0
+    ed.wait()
+    assert np.allclose(np.asarray(ed.viewport.color_attr.array), C.UNAFFECTED)
+    ed.redo()
+    assert set(ed.rig["d"].focal.tolist()) == focal
+
+
+def test_orbit_mode_never_paints(editor):
+    editor.set_mode("orbit")
+    gesture(editor, [ndc_of_vertex(editor, 100), ndc_of_vertex(editor, 300)])
+    assert len(editor.rig["d"].focal) == 0 and not editor.rig.can_undo
+
+
+def test_marquee_and_lasso_select_what_is_inside(editor):
+    ed = editor
+    ed.set_mode("paint")
+    ed.set_tool("marquee")
+    ed.target_buttons.value = "falloff"
+    gesture(ed, [np.array([-0.3, -0.2]), np.array([0.0, 0.1]), np.array([0.2, 0.3])])
+    ndc, _ = S.project(ed.mesh, ed.viewport.view_projection())
+    inside = (ndc[:, 0] >= -0.3) & (ndc[:, 0] <= 0.2) & (ndc[:, 1] >= -0.2) & (ndc[:, 1] <= 0.3)
+    assert inside.sum() > 5
+    assert set(ed.rig["d"].falloff.tolist()) == set(np.flatnonzero(inside).tolist())
+    assert ed.rig.history == ["marquee selection"]
+    ed.set_tool("lasso")
+    ed.op_buttons.value = "subtract"
+    tri = [np.array([-0.3, -0.2]), np.array([0.2, -0.2]), np.array([0.2, 0.3])]
+    gesture(ed, tri)
+    lasso = S.lasso(ed.mesh, ed.viewport.view_projection(), np.array(tri))
+    assert set(ed.rig["d"].falloff.tolist()) == set(np.flatnonzero(inside & ~lasso).tolist())
+    assert not ed.viewport.outline.visible
+
+
+def test_primitive_and_region_buttons(editor):
+    ed = editor
+    ed.set_mode("paint")
+    ed.set_tool("sphere")
+    ed.radius.value = 0.25
+    gesture(ed, [ndc_of_vertex(ed, 220)])
+    expect = np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1) <= 0.25
+    assert set(ed.rig["d"].focal.tolist()) == set(np.flatnonzero(expect).tolist())
+    assert ed.viewport.marker.visible
+    n = len(ed.rig["d"].focal)
+    ed.grow()
+    assert len(ed.rig["d"].focal) > n
+    ed.shrink()
+    ed.invert()
+    assert len(ed.rig["d"].focal) > ed.mesh.n_vertices / 2
+    ed.clear()
+    assert len(ed.rig["d"].focal) == 0
+    assert len(ed.rig.history) == 5
+
+
+def test_display_modes_and_readout(editor):
+    ed = editor
+    ed.rig.set_regions(
+        "d", focal=[220], falloff=np.flatnonzero(np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1) < 0.6)
+    )
+    for mode in ("regions", "weights", "blend", "deformed"):
+        ed.set_display(mode)
+        ed.wait()
+        assert ed.last_error is None and ed.display == mode
+    w = ed.rig.deformer_weights("d")
+    ed.set_display("weights")
+    ed.wait()
+    np.testing.assert_allclose(np.asarray(ed.viewport.color_attr.array), C.weights_colors(w), atol=1e-6)
+    ev = ed.rig["d"].evaluate(ed.mesh)
+    i = int(np.flatnonzero((w > 0.2) & (w < 0.8))[0])
+    r = ed.readout_values(i)
+    assert r["d_focal"] == ev.d_focal[i] and r["d_falloff"] == ev.d_falloff[i]
+    assert r["raw"] == pytest.approx(ev.d_falloff[i] / (ev.d_focal[i] + ev.d_falloff[i]))
+    assert r["warped"] == pytest.approx(Warp.cubic()(r["raw"]))
+    ed._hover(ed.mesh.vertices[i], None)
+    ed.wait()
+    assert f"vertex {i}" in ed.readout.value and "D_focal" in ed.readout.value
+
+
+def test_deformed_mode_follows_the_control(editor):
+    ed = editor
+    ed.rig.set_regions(
+        "d", focal=[220], falloff=np.flatnonzero(np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1) < 0.6)
+    )
+    ed.set_display("deformed")
+    ed.set_control_kind("matrix")
+    ed.pose_sliders[2].value = 0.2  # Move Z
+    ed.wait()
+    p = np.asarray(ed.viewport.position_attr.array)
+    np.testing.assert_allclose(p, ed.rig.deform(), atol=1e-6)
+    assert p[220, 2] == pytest.approx(0.2, abs=1e-6)
+    ed.pose_sliders[2].value = 0.3
+    ed._commit_txn()
+    assert ed.rig.history[-1] == "move d" and ed.rig.history.count("move d") == 1  # one drag, one step
+    ed.set_display("regions")
+    ed.wait()
+    np.testing.assert_allclose(np.asarray(ed.viewport.position_attr.array), ed.mesh.vertices, atol=1e-6)
+
+
+def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
+    ed = editor
+    ed.rig.set_regions("d", focal=[220], falloff=np.arange(ed.mesh.n_vertices))
+    ed.rig.clear_history()
+    ed.curve.preset.value = "custom"
+    for y in (0.4, 0.3, 0.2):
+        ed.curve.drag_point(2, 0.5, y, final=False)
+        assert ed.rig["d"].warp.points[2, 1] == y  # the rig follows while dragging
+    ed.curve._on_drag_end(ed.curve.handles, {})
+    assert ed.rig.history == ["warp d", "warp curve"]
+    ed.wait()
+    np.testing.assert_allclose(
+        np.asarray(ed.viewport.color_attr.array),
+        C.regions_colors(
+            ed.mesh.n_vertices, np.eye(1, ed.mesh.n_vertices, 220)[0] > 0, np.ones(ed.mesh.n_vertices, bool)
+        ),
+        atol=1e-6,
+    )
+    ed.undo()
+    assert ed.rig["d"].warp.kind == "custom" and ed.curve.warp() == ed.rig["d"].warp
+
+
+def test_deformer_panel_actions(editor):
+    ed = editor
+    name = ed.add_deformer()
+    assert ed.rig.names == ["d", name] and ed.active == name
+    assert len(ed.panel.rows.children) == 2
+    ed.rename_deformer("jaw")
+    assert ed.rig.names == ["d", "jaw"] and ed.active == "jaw"
+    ed.set_color("jaw", "#00ff00")
+    ed.set_hidden("jaw", True)
+    ed.set_locked("jaw", True)
+    assert ed.rig.color("jaw").lower() == "#00ff00" and ed.rig.is_hidden("jaw") and ed.rig.is_locked("jaw")
+    ed.set_metric("space")  # locked: refused, shown in the status line, the editor goes on
+    assert "locked" in ed.status.value and ed.rig["jaw"].metric == "surface"
+    ed.set_locked("jaw", False)
+    ed.set_metric("space")
+    ed.set_limits(0.8, 0.1)
+    assert ed.rig["jaw"].metric == "space" and ed.rig["jaw"].max_weight == 0.8
+    ed.set_blend("anchor")
+    assert ed.rig.blend == "anchor" and ed.panel.blend.value == "anchor"
+    ed.remove_deformer()
+    assert ed.rig.names == ["d"] and ed.active == "d"
+    ed.undo()
+    assert ed.rig.names == ["d", "jaw"]
+
+
+def test_recompute_error_shows_and_editor_stays_usable(editor, monkeypatch):
+    ed = editor
+    real = ed.colors_for
+    calls = {"n": 0}
+
+    def broken(display):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise ValueError("boom")
+        return real(display)
+
+    monkeypatch.setattr(ed, "colors_for", broken)
+    ed.request_recompute()
+    ed.wait()
+    assert "boom" in ed.status.value and ed.last_error
+    ed.rig.set_regions("d", focal=[5])
+    ed.wait()
+    assert ed.last_error is None and "boom" not in ed.status.value
+
+
+def test_coalescer_runs_only_the_latest():
+    c = Coalescer()
+    ran = []
+    gate = threading.Event()
+
+    def job(i):
+        def run():
+            gate.wait(2)
+            ran.append(i)
+
+        return run
+
+    for i in range(50):
+        c.request(job(i))
+        time.sleep(0.001)
+    gate.set()
+    assert c.wait(10)
+    assert ran[-1] == 49 and len(ran) <= 3 and c.dropped >= 47
+    # a hover job in its own slot never replaces a recompute
+    ran.clear()
+    gate.clear()
+    c.request(job("recompute"))
+    c.request(job("hover"), slot="hover")
+    gate.set()
+    c.wait(10)
+    assert sorted(map(str, ran)) == ["hover", "recompute"]
+    c.close()
