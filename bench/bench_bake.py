@@ -61,11 +61,10 @@ def torus_rig(mesh, k: int = 3):
     return Rig(mesh, defs)
 
 
-def library(folder: Path, count: int, smoke: bool) -> list[str]:
-    """``count`` small projects: woody (694 vertices) and spot (2,930) with two or three deformers."""
-    from falloff.engine import Deformer, Mesh, Rig, distance_field
+def library(folder: Path, meshes: list, count: int) -> list[str]:
+    """``count`` projects cycling over ``meshes``, each with two or three deformers."""
+    from falloff.engine import Deformer, Rig, distance_field
 
-    meshes = [torus(20, 12)] if smoke else [shared("woody"), Mesh.example("spot")]
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for i in range(count):
@@ -85,28 +84,39 @@ def library(folder: Path, count: int, smoke: bool) -> list[str]:
 
 
 def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
+    from falloff.engine import Mesh
     from falloff.engine.bake import bake
 
-    n = 4 if smoke else 16
-    paths = library(tmp / "lib", n, smoke)
+    if smoke:
+        batches = [("torus 240 vertices", [torus(20, 12)], 4)]
+    else:
+        batches = [
+            ("small: woody 694 / spot 2,930 vertices", [shared("woody"), Mesh.example("spot")], 16),
+            (
+                "medium: homer 6k, fandisk 6.5k, cheburashka 6.7k, bunny 36k vertices",
+                [shared("homer"), shared("fandisk"), shared("cheburashka"), shared("stanford-bunny")],
+                12,
+            ),
+        ]
     rows = []
-
-    def run(label: str, **kw) -> None:
-        out = tmp / f"out-{label.split()[0]}"
-        t = time.perf_counter()
-        res = bake(paths, out, FORMATS, force=True, **kw)
-        dt = time.perf_counter() - t
-        assert all(r.status == "baked" for r in res), [r.error for r in res if r.error]
-        rows.append([label, n, dt, n / dt])
-
-    run("serial (this process)", mode="serial")
-    run("local processes (2 workers, pool start included)", mode="processes", workers=2)
-    run("Dask LocalCluster (2 worker processes, started)", scheduler=client)
-    rows.append([f"(LocalCluster start: {start:.1f} s, not counted above)", "", float("nan"), float("nan")])
+    for b, (what, meshes, n) in enumerate(batches):
+        paths = library(tmp / f"lib{b}", meshes, n)
+        ways = (
+            ("serial (this process)", {"mode": "serial"}),
+            ("local processes (2 workers, pool start included)", {"mode": "processes", "workers": 2}),
+            ("Dask LocalCluster (2 worker processes, started)", {"scheduler": client}),
+        )
+        for label, kw in ways:
+            out = tmp / f"out{b}-{label.split()[0]}"
+            t = time.perf_counter()
+            res = bake(paths, out, FORMATS, force=True, **kw)
+            dt = time.perf_counter() - t
+            assert all(r.status == "baked" for r in res), [r.error for r in res if r.error]
+            rows.append([what, label, n, dt, n / dt])
+    rows.append(["", f"(LocalCluster start: {start:.1f} s, not counted above)", "", float("nan"), float("nan")])
     return table(
-        f"1. Items per second: {n} projects ({'torus 240 vertices' if smoke else 'woody 694 / spot 2,930 vertices'}, "
-        f"2-3 deformers), formats {FORMATS}",
-        ["where", "items", "seconds", "items / s"],
+        f"1. Items per second: batches of projects with 2-3 deformers each, formats {FORMATS}",
+        ["projects", "where", "items", "seconds", "items / s"],
         rows,
     )
 
