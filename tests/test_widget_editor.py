@@ -69,7 +69,7 @@ def test_accepts_rig_mesh_or_path():
 
 def test_first_draw_and_status(editor):
     assert editor.draws >= 1 and editor.last_error is None
-    rgb = np.asarray(editor.viewport.color_attr.array)
+    rgb = editor.viewport.last_colors
     np.testing.assert_allclose(rgb, np.tile(C.UNAFFECTED, (editor.mesh.n_vertices, 1)), atol=1e-6)
     assert "441 vertices" in editor.status.value and "recompute" in editor.status.value
 
@@ -88,12 +88,12 @@ def test_brush_stroke_is_one_undo_step(editor):
     d = np.linalg.norm(ed.mesh.vertices[:, None, :] - ed.mesh.vertices[row][None], axis=2).min(axis=1)
     assert not focal & set(np.flatnonzero(d > 0.15 + 1e-9).tolist())
     assert ed.rig.history == ["brush stroke"]
-    rgb = np.asarray(ed.viewport.color_attr.array)
+    rgb = ed.viewport.last_colors
     np.testing.assert_allclose(rgb[list(focal)], np.tile(C.FOCAL, (len(focal), 1)), atol=1e-6)
     ed.undo()
     assert len(ed.rig["d"].focal) == 0
     ed.wait()
-    assert np.allclose(np.asarray(ed.viewport.color_attr.array), C.UNAFFECTED)
+    assert np.allclose(ed.viewport.last_colors, C.UNAFFECTED)
     ed.redo()
     assert set(ed.rig["d"].focal.tolist()) == focal
 
@@ -156,7 +156,7 @@ def test_display_modes_and_readout(editor):
     w = ed.rig.deformer_weights("d")
     ed.set_display("weights")
     ed.wait()
-    np.testing.assert_allclose(np.asarray(ed.viewport.color_attr.array), C.weights_colors(w), atol=1e-6)
+    np.testing.assert_allclose(ed.viewport.last_colors, C.weights_colors(w), atol=1e-6)
     ev = ed.rig["d"].evaluate(ed.mesh)
     i = int(np.flatnonzero((w > 0.2) & (w < 0.8))[0])
     r = ed.readout_values(i)
@@ -200,7 +200,7 @@ def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
     assert ed.rig.history == ["warp d", "warp curve"]
     ed.wait()
     np.testing.assert_allclose(
-        np.asarray(ed.viewport.color_attr.array),
+        ed.viewport.last_colors,
         C.regions_colors(
             ed.mesh.n_vertices, np.eye(1, ed.mesh.n_vertices, 220)[0] > 0, np.ones(ed.mesh.n_vertices, bool)
         ),

@@ -178,6 +178,7 @@ class WeightEditor(W.VBox):
             tooltips=["Add the selection to the target region", "Remove the selection from it"],
             style={"button_width": "84px"},
         )
+        self.op_buttons.add_class("falloff-op")
 
         def button(label: str, icon: str, tip: str, fn: Any, cls: str, width: str = "78px") -> W.Button:
             b = W.Button(description=label, icon=icon, tooltip=tip, layout=W.Layout(width=width))
@@ -799,6 +800,8 @@ class WeightEditor(W.VBox):
         if first:
             self._progress(0.0, "first precompute")
             S.pick(self.mesh, self.viewport.view_projection(), [0.0, 0.0])  # builds the ray-casting scene
+            if self.mesh.n_faces:  # compiles the brush's distance front before the first dab
+                S.brush(self.mesh, self.mesh.vertices[self.mesh.faces[0, 0]], 1e-9, face=0)
             self._progress(0.3)
             for i in range(k):  # warm the per-deformer caches, one step of the bar each
                 self.rig.deformer_weights(i)
@@ -938,7 +941,8 @@ class WeightEditor(W.VBox):
         if self.active is not None:
             parts.append(f"editing <b>{self.active}</b>")
         if self.last_recompute_ms is not None:
-            parts.append(f"recompute {self.last_recompute_ms:.0f} ms")
+            ms = self.last_recompute_ms
+            parts.append(f"recompute {ms:.1f} ms" if ms < 10 else f"recompute {ms:.0f} ms")
         if note:
             parts.append(note)
         html = " · ".join(parts)

@@ -73,7 +73,9 @@ class Viewport:
         n = mesh.n_vertices
         self.position_attr = p3.BufferAttribute(array=np.asarray(mesh.vertices, dtype=np.float32))
         self.normal_attr = p3.BufferAttribute(array=np.asarray(mesh.vertex_normals, dtype=np.float32))
-        self.color_attr = p3.BufferAttribute(array=np.full((n, 3), 0.8, dtype=np.float32))
+        # colors travel as normalized bytes: a quarter of float32's size on every recolor
+        self.last_colors = np.full((n, 3), 0.8, dtype=np.float32)
+        self.color_attr = p3.BufferAttribute(array=np.full((n, 3), 204, dtype=np.uint8), normalized=True)
         index = p3.BufferAttribute(array=np.asarray(mesh.faces, dtype=np.uint32).ravel())
         self.geometry = p3.BufferGeometry(
             attributes={
@@ -199,8 +201,10 @@ class Viewport:
 
     # ------------------------------------------------------------------ drawing
     def set_colors(self, rgb: np.ndarray) -> None:
-        """Recolor the mesh (a whole new array: in-place edits do not sync)."""
-        self.color_attr.array = np.ascontiguousarray(rgb, dtype=np.float32)
+        """Recolor the mesh with (n, 3) RGB in [0, 1] (a whole new array: in-place edits do not sync)."""
+        rgb = np.asarray(rgb, dtype=np.float32)
+        self.last_colors = rgb
+        self.color_attr.array = np.ascontiguousarray(np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8))
 
     def set_positions(self, positions: np.ndarray, normals: np.ndarray) -> None:
         """Move the vertices (deformed display) with matching normals, in one message."""

@@ -217,9 +217,11 @@ def test_deformed_display_moves_the_mesh(lab_page):
     p.page.locator(".falloff-deformer-name", has_text="deformer1").first.click()
     settle(p)
     p.click_button("falloff-display", "Deformed")
-    ctl = p.page.locator(".falloff-deformers select").nth(1)
-    ctl.select_option(label="Joint (matrix)")
+    selects = p.page.locator(".falloff-deformers select")
+    selects.nth(1).select_option(label="Joint (matrix)")
+    selects.nth(2).select_option(label="Anchor to rest")  # the falloff blends into the rest pose
     settle(p)
+    assert p.value("[editor.rig.blend, editor.rig[0].control.kind]") == ["anchor", "matrix"]
     before = p.snap("08-before-deform")
     handle = p.page.locator(".falloff-editor .widget-slider", has_text="Move Y").locator(".noUi-handle").first
     handle.scroll_into_view_if_needed()
@@ -241,3 +243,50 @@ def _hue(hex_color: str) -> float:
 
     r, g, b = (int(hex_color.lstrip("#")[i : i + 2], 16) / 255 for i in (0, 2, 4))
     return colorsys.rgb_to_hsv(r, g, b)[0] * 360.0
+
+
+def test_marquee_and_lasso_select_visible_vertices(lab_page):
+    p = lab_page
+    p.click_button("falloff-display", "Regions")
+    p.page.locator(".falloff-deformer-name", has_text="deformer2").first.click()
+    p.click_button("falloff-tool", "Marquee")
+    p.click_button("falloff-target", "Focal")
+    p.click_button("falloff-op", "Add")
+    settle(p)
+    box = p.canvas_box()
+    w, h = box["width"], box["height"]
+    a, b = (box["x"] + 0.40 * w, box["y"] + 0.50 * h), (box["x"] + 0.60 * w, box["y"] + 0.62 * h)
+    p.drag(a, b, steps=10)
+    settle(p)
+    # expected: the vertices the camera sees inside that rectangle (the back of the body is not)
+    ndc_a = [2 * 0.40 - 1, 1 - 2 * 0.50]
+    ndc_b = [2 * 0.60 - 1, 1 - 2 * 0.62]
+    vpm = "editor.viewport.view_projection()"
+    st = p.value(
+        f"dict(got=editor.rig['deformer2'].focal.tolist(), h=editor.rig.history[-1],"
+        f" front=_np.flatnonzero(_S.marquee(editor.mesh, {vpm}, {ndc_a}, {ndc_b})).tolist(),"
+        f" all=_np.flatnonzero(_S.marquee(editor.mesh, {vpm}, {ndc_a}, {ndc_b}, visible_only=False)).tolist())"
+    )
+    got, front, every = set(st["got"]), set(st["front"]), set(st["all"])
+    assert st["h"] == "marquee selection"
+    assert len(front) > 50 and len(every) > len(front) + 50  # the body's back is hidden
+    # the mouse lands within a pixel of the asked corners: compare with a small tolerance
+    assert len(got ^ front) <= 0.05 * len(front), (len(got), len(front))
+    assert not got & (every - front) - front
+    after = p.snap("09-marquee")
+    assert count_hue(after, FOCAL_HUE) > 500
+    # lasso: subtract a triangle from the marquee selection
+    p.click_button("falloff-tool", "Lasso")
+    p.click_button("falloff-op", "Subtract")
+    pts = p.to_page([(0.40 * w, 0.50 * h), (0.60 * w, 0.50 * h), (0.60 * w, 0.62 * h)])
+    m = p.page.mouse
+    m.move(*pts[0])
+    m.down()
+    for q in pts[1:] + pts[:1]:
+        m.move(*q, steps=6)
+    m.up()
+    settle(p)
+    left = set(p.value("editor.rig['deformer2'].focal.tolist()"))
+    assert 0 < len(left) < len(got) and left <= got
+    p.snap("10-lasso")
+    p.snap_page("10-editor-lasso")

@@ -1,0 +1,102 @@
+"""Brush latency on a large mesh (ogre.obj, 62k vertices), measured in the browser, not asserted.
+
+For a few single dabs, the time from the mouse press to the first screenshot whose pixels differ
+is recorded (screenshot polling, so the figure includes up to one screenshot's duration), next to
+the kernel-side times from the editor's event log (press received -> recolor sent). The numbers
+are printed and written to test-artifacts/browser/latency-ogre.json.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from .conftest import VIEWPORT, copy_mesh, write_notebook
+from .labpage import LabPage, changed_pixels, count_foreground
+from .test_editor_browser import HELPERS, settle, visible_points
+
+pytestmark = pytest.mark.browser
+
+NOTEBOOK = "editor_ogre.ipynb"
+
+
+def test_brush_latency_on_ogre(lab, browser, artifacts):
+    mesh = copy_mesh(lab, "ogre.obj")
+    write_notebook(lab["root"] / NOTEBOOK, mesh)
+    p = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
+    try:
+        t0 = time.monotonic()
+        p.open_and_run(timeout=240)
+        p.run(HELPERS)
+        settle(p)
+        opened_s = time.monotonic() - t0
+        img = p.snap("11-ogre-initial")
+        assert count_foreground(img) > 0.05 * img.width * img.height, "ogre is not drawn"
+        p.click_button("falloff-mode", "Paint")
+        targets = [(-0.05, 0.35), (0.05, 0.1), (-0.1, -0.2), (0.1, -0.4), (0.0, 0.5)]
+        _, px = visible_points(p, targets)
+        p.page.mouse.move(5, 5)  # away from the canvas: no brush marker in the reference shots
+        browser_ms, kernel_ms = [], []
+        for k, xy in enumerate(px):
+            before = p.snap(f"11-ogre-before-{k}")
+            ((x, y),) = p.to_page([xy])
+            p.page.mouse.move(x, y)
+            p.page.wait_for_timeout(300)
+            before = p.snap(f"11-ogre-before-{k}")
+            start = time.perf_counter()
+            p.page.mouse.down()
+            changed_at = None
+            while time.perf_counter() - start < 10:
+                shot = p.snap(f"11-ogre-after-{k}")
+                if changed_pixels(before, shot) > 30:
+                    changed_at = time.perf_counter()
+                    break
+            p.page.mouse.up()
+            settle(p)
+            if changed_at is not None:
+                browser_ms.append((changed_at - start) * 1000)
+            ev = p.value("[(t, e) for t, e in editor.events]")
+            downs = [t for t, e in ev if e == "down"]
+            draws = [t for t, e in ev if e.startswith("draw") and downs and t > downs[-1]]
+            if downs and draws:
+                kernel_ms.append((draws[0] - downs[-1]) * 1000)
+        assert browser_ms, "no dab ever changed the canvas"
+        # the parts: one screenshot, and a recolor started in the kernel until the canvas shows it
+        shots = []
+        for _ in range(3):
+            t = time.perf_counter()
+            base = p.snap("11-ogre-probe")
+            shots.append((time.perf_counter() - t) * 1000)
+        draw_ms = []
+        for k in range(3):
+            base = p.snap("11-ogre-probe")
+            color = ["[0.2, 0.3, 0.9]", "[0.9, 0.9, 0.2]", "[0.8, 0.8, 0.78]"][k]
+            t = time.perf_counter()
+            p.run(f"editor.viewport.set_colors(_np.tile({color}, (editor.mesh.n_vertices, 1)))")
+            while time.perf_counter() - t < 10:
+                if changed_pixels(base, p.snap("11-ogre-probe")) > 30:
+                    draw_ms.append((time.perf_counter() - t) * 1000)
+                    break
+        p.run("editor.request_recompute()")
+        focal = p.value("len(editor.rig[0].focal)")
+        assert focal > 0
+        report = {
+            "mesh": "ogre.obj",
+            "vertices": p.value("editor.mesh.n_vertices"),
+            "open_and_first_draw_s": round(opened_s, 2),
+            "press_to_changed_canvas_ms": [round(v) for v in browser_ms],
+            "press_to_changed_canvas_ms_median": round(float(np.median(browser_ms))),
+            "kernel_press_to_recolor_sent_ms": [round(v, 1) for v in kernel_ms],
+            "last_recompute_ms": p.value("editor.last_recompute_ms"),
+            "one_screenshot_ms": [round(v) for v in shots],
+            "kernel_recolor_to_changed_canvas_ms": [round(v) for v in draw_ms],
+            "note": "browser figure is screenshot polling: includes up to one screenshot (~50-150 ms)",
+        }
+        (artifacts / "latency-ogre.json").write_text(json.dumps(report, indent=2))
+        print("\nbrush latency on ogre:", json.dumps(report, indent=2))
+        p.snap_page("11-ogre-editor")
+    finally:
+        p.close()
