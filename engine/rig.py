@@ -283,7 +283,7 @@ class Rig:
         self._seen: dict[int, tuple[int, str]] = {}
         self.stats = {"computed": 0, "reused": 0}
         self.cache_size = 4  # weight vectors kept per deformer (recent states, for instant undo)
-        with self._paused_history():
+        with self._paused_history(), self.transaction("init"):  # one capture, not one per add
             for d in deformers:
                 self.add(d)
 

@@ -484,7 +484,7 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
     rig = Rig(mesh, blend=blend)
     query = "SELECT ord, name, spec, color, hidden, locked, fingerprint, n_weights, weights FROM deformers ORDER BY ord"
     seeds = []
-    with rig._paused_history():
+    with rig._paused_history(), rig.transaction("open"):  # one step, not one capture of all per add
         for _ord, dname, spec, color, hidden, locked, fp, nw, wblob in con.execute(query):
             dname = _text(dname, "a deformer name", path)
             spec = _text(spec, f"the description of deformer {dname!r}", path, _MAX_SPEC)
