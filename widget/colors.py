@@ -20,20 +20,6 @@ PREVIEW = (0.20, 0.55, 0.95)
 LIGHT = (0.96, 0.96, 0.95)
 DARK = (0.08, 0.08, 0.10)
 
-#: Default deformer colors, distinct hues in the order new deformers get them.
-PALETTE = (
-    "#e6194b",
-    "#3cb44b",
-    "#4363d8",
-    "#f58231",
-    "#911eb4",
-    "#42d4f4",
-    "#f032e6",
-    "#bfef45",
-    "#9a6324",
-    "#469990",
-)
-
 
 def hex_to_rgb(color: str | Sequence[float]) -> np.ndarray:
     """Parse ``"#rrggbb"`` / ``"#rgb"`` (or pass through an RGB triple in [0, 1])."""
@@ -52,11 +38,6 @@ def rgb_to_hex(rgb: Sequence[float]) -> str:
     """``(r, g, b)`` in [0, 1] -> ``"#rrggbb"``."""
     r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb)
     return f"#{r:02x}{g:02x}{b:02x}"
-
-
-def palette_color(i: int) -> str:
-    """The i-th default deformer color."""
-    return PALETTE[i % len(PALETTE)]
 
 
 def regions_colors(

@@ -90,6 +90,33 @@ def test_editor_shows_the_mesh(lab_page):
     assert info == [6002, ["deformer1"], None]
 
 
+def test_orbit_drag_never_paints_and_reset_view(lab_page):
+    p = lab_page
+    p.click_button("falloff-mode", "Orbit")
+    cam0 = p.value("list(editor.viewport.camera.position)")
+    box = p.canvas_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    p.drag((cx, cy), (cx + 120, cy + 30), steps=12)
+    settle(p)
+    st = p.value(
+        "dict(cam=list(editor.viewport.camera.position), focal=len(editor.rig[0].focal), h=editor.rig.history)"
+    )
+    assert st["focal"] == 0 and st["h"] == [], "an orbit drag painted"
+    assert np.linalg.norm(np.subtract(st["cam"], cam0)) > 0.05, "the orbit drag did not turn the camera"
+    p.snap("01-orbited")
+    p.click(".falloff-reset")
+    settle(p)
+    np.testing.assert_allclose(p.value("list(editor.viewport.camera.position)"), cam0, atol=1e-9)
+    p.page.locator(".falloff-editor .widget-checkbox", has_text="Wireframe").locator("input").check()
+    settle(p)
+    wire = p.snap("01-wireframe")
+    assert p.value("editor.viewport.wireframe.visible") is True
+    plain = p.snap("01-initial")
+    p.page.locator(".falloff-editor .widget-checkbox", has_text="Wireframe").locator("input").uncheck()
+    settle(p)
+    assert changed_pixels(wire, p.snap("01-initial")) > 500 or changed_pixels(wire, plain) > 500
+
+
 def test_paint_focal_stroke(lab_page):
     p = lab_page
     before = p.snap("02-before-focal")
@@ -132,6 +159,14 @@ def test_paint_falloff_stroke(lab_page):
     w = np.array(st["w"])
     inner = w[fall]
     assert np.all((inner >= 0) & (inner <= 1)) and inner.max() > inner.min()
+    # the hover readout shows the numbers under the mouse
+    ((x, y),) = p.to_page([px[2]])
+    p.page.mouse.move(x, y)
+    p.page.wait_for_timeout(300)
+    settle(p)
+    text = p.page.locator(".falloff-readout").first.inner_text()
+    assert "D_focal" in text and "raw W" in text and "warped W" in text and f"vertex {ids[2]}" in text, text
+    p.page.mouse.move(5, 5)
     after = p.snap("03-after-falloff")
     assert count_hue(after, FALLOFF_HUE) > 200 > count_hue(before, FALLOFF_HUE)
     assert count_hue(after, FOCAL_HUE) > 100
