@@ -1,0 +1,148 @@
+"""Make docs/editor.png: the quickstart's weight editor in a real JupyterLab, headless Chromium.
+
+    .venv/bin/python docs/editor_png.py
+
+Starts JupyterLab on a copy of notebooks/01-quickstart.ipynb in a temporary folder (its own
+Jupyter config, data, runtime and IPython dirs: nothing of the user's is read or written), runs
+every cell in the browser, turns the camera to face the cow with a mouse drag, and screenshots
+the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chromium flags).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.request
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.browser.conftest import CHROMIUM_FLAGS, chromium_path  # noqa: E402
+from tests.browser.labpage import LabPage  # noqa: E402
+
+NOTEBOOK = "01-quickstart.ipynb"
+OUT = ROOT / "docs" / "editor.png"
+HOVER = """
+import numpy as _np
+from falloff.engine import selection as _S
+def _hover_px():
+    vp = editor.viewport
+    vpm = vp.view_projection()
+    ndc, _ = _S.project(editor.mesh, vpm)
+    w = rig.deformer_weights("head")
+    ok = _S.visible(editor.mesh, vpm) & (w > 0.35) & (w < 0.65)
+    i = int(_np.flatnonzero(ok)[_np.argmin(_np.abs(ndc[ok, 0]))])
+    return vp.ndc_to_pixels(ndc[i, :2])[0].tolist()
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_lab(base: Path) -> tuple[subprocess.Popen, str]:
+    root = base / "work"
+    root.mkdir()
+    env = dict(os.environ)
+    for name in ("config", "data", "runtime", "ipython"):
+        (base / name).mkdir()
+    env.update(
+        JUPYTER_CONFIG_DIR=str(base / "config"),
+        JUPYTER_DATA_DIR=str(base / "data"),
+        JUPYTER_RUNTIME_DIR=str(base / "runtime"),
+        IPYTHONDIR=str(base / "ipython"),
+        JUPYTER_PLATFORM_DIRS="1",
+        JUPYTERLAB_SETTINGS_DIR=str(base / "config" / "lab-user-settings"),
+        JUPYTERLAB_WORKSPACES_DIR=str(base / "config" / "lab-workspaces"),
+        OPEN3D_DISABLE_WEB_VISUALIZER="true",
+        PATH=str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", ""),
+    )
+    labconfig = base / "config" / "labconfig"
+    labconfig.mkdir(parents=True)
+    news = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False}}
+    (labconfig / "default_setting_overrides.json").write_text(json.dumps(news))
+    # the notebook and the screenshot it embeds, laid out as in the repository
+    (root / "notebooks").mkdir()
+    (root / "docs").mkdir()
+    shutil.copy(ROOT / "notebooks" / NOTEBOOK, root / "notebooks" / NOTEBOOK)
+    if OUT.exists():
+        shutil.copy(OUT, root / "docs" / OUT.name)
+    port = free_port()
+    log = open(base / "lab.log", "w")  # noqa: SIM115 - open for the server's life
+    cmd = [
+        sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}", "--allow-root",
+        "--ServerApp.token=", "--ServerApp.password=", "--ServerApp.disable_check_xsrf=True",
+        "--LabApp.expose_app_in_browser=True", f"--ServerApp.root_dir={root}",
+    ]  # fmt: skip
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root / "notebooks")
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            with urllib.request.urlopen(url + "/api/status", timeout=2) as r:
+                if r.status == 200:
+                    return proc, url
+        except OSError:
+            pass
+        if proc.poll() is not None or time.monotonic() > deadline:
+            raise RuntimeError("JupyterLab did not start:\n" + (base / "lab.log").read_text()[-4000:])
+        time.sleep(0.3)
+
+
+def main() -> int:
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as tmp:
+        proc, url = start_lab(Path(tmp))
+        try:
+            with sync_playwright() as p:
+                kwargs = {"headless": True, "args": CHROMIUM_FLAGS}
+                if chromium_path():
+                    kwargs["executable_path"] = chromium_path()
+                browser = p.chromium.launch(**kwargs)
+                page = LabPage(browser, url, f"notebooks/{NOTEBOOK}", Path(tmp), {"width": 1280, "height": 1400})
+                page.open_and_run(timeout=300)
+                page.value("editor.last_error")  # waits until the editor has drawn
+                # the camera starts behind the cow: orbit round to its right-front side, a little from above
+                # (a drag that comes too early is ignored by the page: try again until the camera moved)
+                for _ in range(4):
+                    box = page.canvas_box()
+                    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+                    h = box["height"]
+                    page.drag((cx - 0.18 * h, cy - 0.04 * h), (cx + 0.18 * h, cy + 0.02 * h), steps=20)
+                    page.page.wait_for_timeout(1500)
+                    if page.value("bool(editor.viewport.camera.position[2] < editor.viewport.center[2])"):
+                        break
+                # hover over a visible neck vertex half-way down the falloff: the readout shows its numbers
+                page.run(HOVER)
+                px, py = page.value("_hover_px()")
+                box = page.canvas_box()
+                page.page.mouse.move(box["x"] + px, box["y"] + py, steps=5)
+                page.page.wait_for_timeout(1500)
+                editor = page.page.locator(".falloff-editor").first
+                editor.scroll_into_view_if_needed()
+                page.page.wait_for_timeout(500)
+                editor.screenshot(path=str(OUT))
+                page.close()
+                browser.close()
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+    print(f"wrote {OUT.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
