@@ -85,7 +85,8 @@ class WeightEditor(W.VBox):
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
             self.rig.add(Deformer("deformer1"))
-            self.rig.clear_history()
+            if not isinstance(model, Rig):  # a rig of our own: its history starts here
+                self.rig.clear_history()
         self.mesh = self.rig.mesh
         self.active: str | None = self.rig.names[0] if len(self.rig) else None
         self.lock = threading.RLock()
@@ -918,6 +919,17 @@ class WeightEditor(W.VBox):
             p.description = label
         p.layout.visibility = "visible"
 
+    def _tip(self) -> str:
+        """A one-line hint for the next step, for people new to focal/falloff weighting."""
+        if self.active is None or self.active not in self.rig:
+            return "add a deformer to start"
+        d = self.rig[self.active]
+        if not len(d.focal) and not len(d.falloff):
+            return "tip: choose Paint, then brush a Focal region (full weight)"
+        if not len(d.falloff):
+            return "tip: paint a Falloff region around the focal one: the weight fades across it"
+        return ""
+
     def _guard(self, fn: Any, default: Any = None) -> Any:
         """Run a model edit; a user error shows in the status line instead of raising."""
         try:
@@ -945,6 +957,9 @@ class WeightEditor(W.VBox):
             parts.append(f"recompute {ms:.1f} ms" if ms < 10 else f"recompute {ms:.0f} ms")
         if note:
             parts.append(note)
+        tip = self._tip()
+        if tip:
+            parts.append(f"<span style='color:#777'>{tip}</span>")
         html = " · ".join(parts)
         if self.last_error:
             html += f" · <span style='color:#c00'>⚠ {self.last_error}</span>"
