@@ -25,8 +25,9 @@ Where it runs
     distributed scheduler (``scheduler="tcp://host:8786"``, or a ``distributed.Client``). Dask
     gets one task per project, holding paths and plain data only, and reschedules the tasks of
     a worker that dies; a project whose mesh has at least ``split_vertices`` vertices gets one
-    task per deformer (plus one to prepare and one to export), so one huge asset spreads over
-    the cluster. Dask is imported only in that mode.
+    task per deformer (plus one to prepare and one to export; deformers share tasks when the
+    cluster has fewer workers than deformers), so one huge asset spreads over the cluster. Dask
+    is imported only in that mode.
 
 >>> from falloff.engine.bake import bake
 >>> results = bake(["assets/*.falloff"], "baked/", formats=("gltf", "npz", "maya"))
@@ -69,6 +70,7 @@ __all__ = [
     "parse_formats",
     "plan",
     "summary_table",
+    "write_usda",
 ]
 
 BAKE_VERSION = 1
@@ -273,15 +275,26 @@ def _file_digest(path: str) -> str:
     return h.hexdigest()
 
 
+@functools.cache
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("falloff")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
+
 def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = None) -> str:
     """The content hash that decides whether an item must be baked again.
 
     Covers the mesh arrays, the blend mode, each deformer's name, lock and fingerprint (regions,
     metric, warp, limits, corrections, control position), the target mesh's content digest and
-    the formats, plus :data:`BAKE_VERSION`.
+    the formats, plus :data:`BAKE_VERSION` and the installed falloff version (a new release
+    may compute other weights, so its first bake redoes everything).
     """
     h = hashlib.sha256()
-    h.update(f"falloff-bake-{BAKE_VERSION}|{rig.blend}|".encode())
+    h.update(f"falloff-bake-{BAKE_VERSION}|{_version()}|{rig.blend}|".encode())
     _mesh_digest(h, rig.mesh.vertices, rig.mesh.faces)
     for d, locked in zip(rig.deformers, rig.locked, strict=True):
         h.update(json.dumps([d.name, bool(locked), d.fingerprint()]).encode())
@@ -403,7 +416,7 @@ def write_usda(path: str, rig: Rig) -> None:
     root = _usd_name(ROOT_JOINT, used)
     names = [f"{root}/{_usd_name(n, used)}" for n in rig.names]
     pivots = rig.joint_positions()  # where the glTF export puts the joints
-    mname = _usd_name(mesh.name or "mesh", set())
+    mname = _usd_name(mesh.name or "mesh", {"Skel"})
 
     def arr(a: np.ndarray, fmt: str, group: int = 1) -> str:
         flat = np.asarray(a).reshape(-1, group)
@@ -538,8 +551,8 @@ def bake_item(
     split_vertices : int, optional
         When the mesh has at least this many vertices and more than one deformer, nothing is
         computed: the prepared rig is staged (``.falloff-bake/`` in the output folder) and the
-        result has status ``"split"`` so the caller can run :func:`weigh_deformer` per deformer
-        and :func:`finish_split`.
+        result has status ``"split"`` so the caller can run :func:`weigh_deformers` per deformer
+        (or group of deformers, :func:`deformer_groups`) and :func:`finish_split`.
 
     Returns
     -------
@@ -561,7 +574,7 @@ def bake_item(
                 return BakeResult(it.project, it.name, "skipped", files, seconds=_since(t0), **base).to_dict()
         if split_vertices is not None and rig.mesh.n_vertices >= split_vertices and len(rig) > 1:
             staging = _stage(it, rig, key)
-            res = BakeResult(it.project, it.name, "split", seconds=_since(t0), tasks=len(rig) + 2, **base).to_dict()
+            res = BakeResult(it.project, it.name, "split", seconds=_since(t0), **base).to_dict()
             return {**res, "staging": staging}
         rig.weights()
         files = _write_outputs(it, rig)
@@ -609,27 +622,41 @@ def _load_stage(path: str) -> Rig:
     return rig
 
 
-def weigh_deformer(staging: str, index: int) -> np.ndarray:
-    """One deformer's weights on a staged rig: (n_vertices,) float64 (a Dask task)."""
+def weigh_deformers(staging: str, indices: Sequence[int]) -> np.ndarray:
+    """Some deformers' weights on a staged rig: (n_vertices, len(indices)) float64 (a Dask task)."""
     rig = _load_stage(staging)
-    return rig.deformer_weights(index)
+    return np.stack([rig.deformer_weights(int(j)) for j in indices], axis=1)
+
+
+def deformer_groups(n_deformers: int, n_workers: int) -> list[list[int]]:
+    """Deformer indices split into ``min(n_deformers, n_workers)`` tasks, round robin.
+
+    One task per deformer when the cluster has a worker for each; fewer, larger tasks otherwise,
+    since every task rebuilds the mesh's graph and fronts' work arrays before it starts.
+    """
+    g = max(1, min(n_deformers, n_workers))
+    return [list(range(j, n_deformers, g)) for j in range(g)]
 
 
 def finish_split(
-    item: dict[str, Any], staging: str, key: str, t0_seconds: float, *weights: np.ndarray
+    item: dict[str, Any], staging: str, key: str, t0_seconds: float, groups: list[list[int]], *blocks: np.ndarray
 ) -> dict[str, Any]:
-    """Blend the per-deformer weights of a staged rig, write the exports and the manifest (a Dask task)."""
+    """Install the weights computed by :func:`weigh_deformers`, write the exports and the manifest (a Dask task)."""
     it = BakeItem.from_dict(item)
     t0 = time.perf_counter()
     try:
         rig = _load_stage(staging)
-        if len(weights) != len(rig):
-            raise FalloffError(f"{len(weights)} weight columns for {len(rig)} deformers")
-        for d, w in zip(rig.deformers, weights, strict=True):
-            w = np.asarray(w, dtype=np.float64)
-            if w.shape != (rig.mesh.n_vertices,):
-                raise FalloffError(f"deformer {d.name!r}: {w.shape} weights for {rig.mesh.n_vertices} vertices")
-            rig._seed(d, d.fingerprint(), w)  # no public way to install computed weights on a Rig
+        n = rig.mesh.n_vertices
+        cols: dict[int, np.ndarray] = {}
+        for idx, block in zip(groups, blocks, strict=True):
+            b = np.asarray(block, dtype=np.float64)
+            if b.shape != (n, len(idx)):
+                raise FalloffError(f"a weight block has shape {b.shape}, expected {(n, len(idx))}")
+            cols.update({j: b[:, c] for c, j in enumerate(idx)})
+        if sorted(cols) != list(range(len(rig))):
+            raise FalloffError(f"weights for deformers {sorted(cols)} but the rig has {len(rig)}")
+        for j, d in enumerate(rig.deformers):
+            rig._seed(d, d.fingerprint(), cols[j])  # no public way to install computed weights on a Rig
         files = _write_outputs(it, rig)
         _write_manifest(it, key, rig, t0_seconds + _since(t0))
         with contextlib.suppress(OSError):
@@ -643,9 +670,9 @@ def finish_split(
             files,
             seconds=t0_seconds + _since(t0),
             key=key,
-            n_vertices=rig.mesh.n_vertices,
+            n_vertices=n,
             n_deformers=len(rig),
-            tasks=len(rig) + 2,
+            tasks=len(groups) + 2,
         ).to_dict()
     except Exception as exc:
         return _failed(it, exc, t0).to_dict()
@@ -824,7 +851,8 @@ def _run_processes(
     attempts = dict.fromkeys(todo, 0)
     while todo:
         broken: list[int] = []
-        with ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx)
+        try:
             futures = {pool.submit(bake_item, items[i].to_dict(), on_start): i for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]
@@ -833,11 +861,14 @@ def _run_processes(
                 except BrokenProcessPool as exc:
                     attempts[i] += 1
                     if attempts[i] > retries:
-                        record(
-                            i, _failed(items[i], FalloffError(f"the worker process died ({exc})"), time.perf_counter())
-                        )
+                        died = FalloffError(f"the worker process died twice on this item ({exc})")
+                        record(i, _failed(items[i], died, time.perf_counter()))
                     else:
                         broken.append(i)
+        except BaseException:  # Ctrl-C: drop what has not started instead of waiting for it
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
         todo = broken
 
 
@@ -851,7 +882,10 @@ def _run_dask(
     """One task per item on a Dask distributed scheduler; large meshes fan out per deformer."""
     import uuid
 
-    from distributed import Client, as_completed
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise FalloffError("baking on a Dask scheduler needs dask.distributed: pip install 'falloff[bake]'") from None
 
     own = not hasattr(scheduler, "submit")
     client = Client(scheduler) if own else scheduler
@@ -859,7 +893,7 @@ def _run_dask(
     try:
         kinds: dict[str, tuple[int, str]] = {}
         held: dict[str, list[Any]] = {}  # finish task -> the per-deformer futures it reads
-        queue = as_completed()
+        queue = as_completed(loop=client.loop)  # this client, not whichever is the default
         for i, it in enumerate(items):
             fut = client.submit(bake_item, it.to_dict(), on_start, split_vertices, key=f"falloff-bake-{batch}-{i}")
             kinds[fut.key] = (i, "item")
@@ -880,8 +914,10 @@ def _run_dask(
                     col.release()
             if kind == "item" and out.get("status") == "split":
                 staging, k, key = out["staging"], int(out["n_deformers"]), out["key"]
+                groups = deformer_groups(k, len(client.scheduler_info().get("workers", {})) or k)
                 cols = [
-                    client.submit(weigh_deformer, staging, j, key=f"falloff-weigh-{batch}-{i}-{j}") for j in range(k)
+                    client.submit(weigh_deformers, staging, g, key=f"falloff-weigh-{batch}-{i}-{j}")
+                    for j, g in enumerate(groups)
                 ]
                 fin = client.submit(
                     finish_split,
@@ -889,6 +925,7 @@ def _run_dask(
                     staging,
                     key,
                     float(out["seconds"]),
+                    groups,
                     *cols,
                     key=f"falloff-finish-{batch}-{i}",
                 )
@@ -897,6 +934,10 @@ def _run_dask(
                 queue.add(fin)
                 continue
             record(i, BakeResult.from_dict(out))
+    except BaseException:  # Ctrl-C or a lost scheduler: take back what is still queued
+        with contextlib.suppress(Exception):
+            client.cancel(list(queue.futures))
+        raise
     finally:
         if own:
             client.close()

@@ -23,6 +23,7 @@ from falloff.engine.bake import (
     Progress,
     bake,
     content_key,
+    deformer_groups,
     expand_projects,
     parse_formats,
     plan,
@@ -274,6 +275,12 @@ def test_planning_and_formats(tmp_path):
     items = plan(paths, tmp_path / "out", "npz", target_mesh=tmp_path / "dense" / "{stem}.obj")
     assert len({it.name for it in items}) == 2 and all(it.name.startswith("face-") for it in items)
     assert all(it.target_mesh == str(tmp_path / "dense" / "face.obj") for it in items)
+
+
+def test_deformer_groups_cover_every_deformer_once():
+    assert deformer_groups(3, 8) == [[0], [1], [2]]
+    assert deformer_groups(5, 2) == [[0, 2, 4], [1, 3]]
+    assert deformer_groups(1, 0) == [[0]]
 
 
 def test_progress_line_counts_done_failed_remaining():

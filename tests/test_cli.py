@@ -124,3 +124,14 @@ def test_bake_benchmark_smoke():
     assert r.returncode == 0, r.stderr[-3000:]
     for heading in ("1. Items per second", "2. One project as its mesh grows", "2b. The largest mesh"):
         assert heading in r.stdout
+
+
+def test_bake_modules_import_lightly():
+    """Dask and open3d load only when a scheduler or a transfer is used; nothing from Jupyter ever."""
+    code = (
+        "import sys, falloff.engine.bake, falloff.engine.cli, falloff.engine.transfer; "
+        "print(sorted(m for m in ('dask', 'distributed', 'open3d', 'ipywidgets', 'pythreejs') if m in sys.modules))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]"
