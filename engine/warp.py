@@ -137,7 +137,10 @@ class Warp:
         xs = np.maximum.accumulate(xy[:, 0])  # guard against round-off making x dip
         xs[0], xs[-1] = 0.0, 1.0
         ys = np.clip(xy[:, 1], 0.0, 1.0)
-        return lambda w: np.interp(w, xs, ys)
+        y0, y1 = float(p[0, 1]), float(p[-1, 1])
+        # Control points stacked at x = 0 or 1 make x(t) flat there; the curve still starts at the
+        # first point and ends at the last (np.interp on repeated xs would pick any of them).
+        return lambda w: np.where(w <= 0.0, y0, np.where(w >= 1.0, y1, np.interp(w, xs, ys)))
 
     # ---------------------------------------------------------------- evaluation
     def __call__(self, w: Any) -> Any:
