@@ -84,8 +84,9 @@ class WeightEditor(W.VBox):
     def __init__(self, model: Any, *, width: int = 640, height: int = 500) -> None:
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
+            fresh = not (self.rig.can_undo or self.rig.can_redo)
             self.rig.add(Deformer("deformer1"))
-            if not isinstance(model, Rig):  # a rig of our own: its history starts here
+            if fresh:  # the editor's starting deformer is not an edit to undo
                 self.rig.clear_history()
         self.mesh = self.rig.mesh
         self.active: str | None = self.rig.names[0] if len(self.rig) else None
