@@ -23,7 +23,7 @@ import os
 import numpy as np
 import pytest
 import trimesh
-from falloff.engine import Deformer, FalloffError, Mesh, MetricError, RegionError, Rig, Warp, WarpError
+from falloff.engine import Deformer, FalloffError, Mesh, MeshError, MetricError, RegionError, Rig, Warp, WarpError
 from falloff.engine.blend import blend
 from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
 from hypothesis import HealthCheck, given, settings
@@ -63,7 +63,7 @@ def quiet():
 
 
 @st.composite
-def meshes(draw, max_vertices: int = 30) -> Mesh:
+def meshes(draw, max_vertices: int = 30) -> tuple[np.ndarray, np.ndarray]:
     """Random meshes, often broken: duplicated and coincident vertices, zero-area and repeated-index
     faces, non-manifold fans, several parts, isolated vertices, point clouds; any scale."""
     n = draw(st.integers(3, max_vertices))
@@ -79,7 +79,7 @@ def meshes(draw, max_vertices: int = 30) -> Mesh:
     V = V * draw(st.sampled_from([1.0, 1e-6, 1e6, 1e-20, 1e20]))
     idx = st.integers(0, n - 1)
     faces = draw(st.lists(st.tuples(idx, idx, idx), max_size=3 * n))
-    return Mesh(V, np.array(faces, dtype=np.int64).reshape(-1, 3))
+    return V, np.array(faces, dtype=np.int64).reshape(-1, 3)
 
 
 @st.composite
@@ -157,7 +157,12 @@ def check_weights(d: Deformer, mesh: Mesh) -> np.ndarray | None:
 @SETTINGS
 @given(data=st.data())
 def test_weights_on_random_broken_meshes(data):
-    mesh = data.draw(meshes())
+    V, F = data.draw(meshes())
+    try:
+        mesh = Mesh(V, F)
+    except MeshError as exc:  # documented: sizes below 1e-30 (tiny coordinates times 1e-20) are refused
+        assert "rescale" in str(exc) and np.ptp(V, axis=0).max() < 1e-30
+        return
     check_weights(data.draw(deformers(mesh.n_vertices)), mesh)
 
 
