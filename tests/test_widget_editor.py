@@ -199,13 +199,15 @@ def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
     ed.curve._on_drag_end(ed.curve.handles, {})
     assert ed.rig.history == ["warp d", "warp curve"]
     ed.wait()
-    np.testing.assert_allclose(
-        ed.viewport.last_colors,
-        C.regions_colors(
-            ed.mesh.n_vertices, np.eye(1, ed.mesh.n_vertices, 220)[0] > 0, np.ones(ed.mesh.n_vertices, bool)
-        ),
-        atol=1e-6,
-    )
+    rgb = ed.viewport.last_colors
+    assert ed.last_error is None
+    np.testing.assert_allclose(rgb[220], C.FOCAL, atol=1e-6)
+    # nothing is unaffected: the engine infers the edge from the falloff vertices farthest from
+    # the focal one, and the regions view shows that stand-in
+    d = np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1)
+    far = int(np.argmax(d))
+    np.testing.assert_allclose(rgb[far], C.UNAFFECTED_INFERRED, atol=1e-6)
+    assert np.sum(np.all(np.isclose(rgb, C.FALLOFF, atol=1e-6), axis=1)) > 0.8 * ed.mesh.n_vertices
     ed.undo()
     assert ed.rig["d"].warp.kind == "custom" and ed.curve.warp() == ed.rig["d"].warp
 

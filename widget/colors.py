@@ -15,6 +15,9 @@ UNAFFECTED = (0.80, 0.80, 0.78)
 #: Region colors (the patent's display: focal in one color, falloff in another).
 FOCAL = (0.86, 0.20, 0.16)
 FALLOFF = (0.98, 0.72, 0.22)
+#: Stand-ins the engine inferred for a region the user did not paint (DESIGN.md: missing regions).
+FOCAL_INFERRED = (0.97, 0.58, 0.52)
+UNAFFECTED_INFERRED = (0.62, 0.60, 0.52)
 #: Selection preview (a stroke in progress) and the "weights" ramp ends (0 lightest, 1 darkest).
 PREVIEW = (0.20, 0.55, 0.95)
 LIGHT = (0.96, 0.96, 0.95)
@@ -45,14 +48,23 @@ def regions_colors(
     focal: np.ndarray,
     falloff: np.ndarray,
     preview: np.ndarray | None = None,
+    *,
+    inferred_focal: np.ndarray | None = None,
+    inferred_unaffected: np.ndarray | None = None,
 ) -> np.ndarray:
     """Focal vertices in :data:`FOCAL`, falloff in :data:`FALLOFF`, the rest :data:`UNAFFECTED`.
 
-    ``preview`` (a selection being drawn) is tinted :data:`PREVIEW` on top.
+    ``inferred_focal`` / ``inferred_unaffected`` (falloff vertices standing in for a region that
+    was not painted) get :data:`FOCAL_INFERRED` / :data:`UNAFFECTED_INFERRED`. ``preview`` (a
+    selection being drawn) is tinted :data:`PREVIEW` on top.
     """
     out = np.empty((n, 3), dtype=np.float32)
     out[:] = UNAFFECTED
     out[np.asarray(falloff, dtype=bool)] = FALLOFF
+    if inferred_unaffected is not None:
+        out[np.asarray(inferred_unaffected, dtype=bool)] = UNAFFECTED_INFERRED
+    if inferred_focal is not None:
+        out[np.asarray(inferred_focal, dtype=bool)] = FOCAL_INFERRED
     out[np.asarray(focal, dtype=bool)] = FOCAL
     if preview is not None:
         p = np.asarray(preview, dtype=bool)
@@ -119,3 +131,34 @@ def blend_colors(
     amount = np.clip(total, 0.0, 1.0)[:, None]
     out = (1.0 - amount) * base + amount * mix
     return out.astype(np.float32)
+
+
+def _swatch(color: str | Sequence[float], label: str) -> str:
+    c = color if isinstance(color, str) else rgb_to_hex(color)
+    return (
+        f"<span style='display:inline-block;width:11px;height:11px;background:{c};border:1px solid #8888;"
+        f"vertical-align:middle;margin:0 3px 0 8px'></span>{label}"
+    )
+
+
+def legend_html(display: str, names: Sequence[str] = (), colors: Sequence[str] = (), hidden=()) -> str:
+    """A one-line HTML legend for a display mode."""
+    if display == "regions":
+        return "".join(
+            [
+                _swatch(FOCAL, "focal"),
+                _swatch(FALLOFF, "falloff"),
+                _swatch(UNAFFECTED, "unaffected"),
+                _swatch(FOCAL_INFERRED, "inferred focal"),
+                _swatch(UNAFFECTED_INFERRED, "inferred edge"),
+            ]
+        )
+    if display == "weights":
+        a, b = rgb_to_hex(LIGHT), rgb_to_hex(DARK)
+        return (
+            "<span style='margin-left:8px'>weight 0</span><span style='display:inline-block;width:120px;"
+            f"height:10px;margin:0 6px;vertical-align:middle;border:1px solid #8888;"
+            f"background:linear-gradient(to right,{a},{b})'></span>1"
+        )
+    hidden = list(hidden) or [False] * len(names)
+    return "".join(_swatch(c, n) for n, c, h in zip(names, colors, hidden, strict=False) if not h)

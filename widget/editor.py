@@ -305,8 +305,10 @@ class WeightEditor(W.VBox):
             [W.HTML("<b>Show</b>&nbsp;"), self.display_buttons, self.gradations_box],
             layout=W.Layout(flex_flow="row wrap", align_items="center"),
         )
+        self.legend = W.HTML(layout=W.Layout(margin="0 0 0 6px"))
+        self.legend.add_class("falloff-legend")
         underbar = W.HBox(
-            [self.wire_box, self.reset_button],
+            [self.wire_box, self.reset_button, self.legend],
             layout=W.Layout(align_items="center", justify_content="flex-start"),
         )
         left = W.VBox(
@@ -844,7 +846,16 @@ class WeightEditor(W.VBox):
             focal[d.focal] = True
             fall = np.zeros(n, dtype=bool)
             fall[d.falloff] = True
-            return C.regions_colors(n, focal, fall), None
+            inf_focal = inf_edge = None
+            if len(d.falloff):  # show the stand-ins the engine infers for an unpainted region
+                try:
+                    reg = self.evaluation(active).regions
+                    inf_focal = reg.focal_boundary & reg.falloff
+                    inf_edge = reg.falloff_boundary & reg.falloff
+                except FalloffError:
+                    pass
+            rgb = C.regions_colors(n, focal, fall, inferred_focal=inf_focal, inferred_unaffected=inf_edge)
+            return rgb, None
         if display == "weights":
             if active is None:
                 return C.weights_colors(np.zeros(n)), None
@@ -944,7 +955,16 @@ class WeightEditor(W.VBox):
         self._progress(None)
         self._update_status()
 
+    def _update_legend(self) -> None:
+        rig = self.rig
+        self.legend.value = (
+            "<span style='font-size:12px;color:#444'>"
+            + C.legend_html(self.display, rig.names, rig.colors, rig.hidden)
+            + "</span>"
+        )
+
     def _update_status(self, note: str | None = None) -> None:
+        self._update_legend()
         tool = dict((v, k) for k, v in TOOLS)[self.tool]
         mode = "Paint" if self.mode == "paint" else "Orbit"
         parts = [f"<b>{mode}</b>"]
