@@ -298,11 +298,13 @@ class Deformer:
             if isinstance(sel, tuple):
                 if sel[1] != n:
                     raise RegionError(
-                        f"{self.name}: {what} mask has {sel[1]} entries but {mesh.name} has {n} vertices"
+                        f"{self.name}: {what} mask has {sel[1]} entries but {mesh.name} has {n} vertices; "
+                        "the region was painted on another mesh: repaint it on this one"
                     )
             elif len(sel) and sel[-1] >= n:
                 raise RegionError(
-                    f"{self.name}: {what} index {int(sel[-1])} is out of range: {mesh.name} has vertices 0..{n - 1}"
+                    f"{self.name}: {what} index {int(sel[-1])} is out of range: {mesh.name} has vertices 0..{n - 1}; "
+                    "the region was painted on another mesh: repaint it on this one"
                 )
         for what, (idx, _) in (("offsets", self._offsets), ("overrides", self._overrides)):
             if len(idx) and idx[-1] >= n:
