@@ -123,9 +123,7 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
 
 def section_scale(smoke: bool, tmp: Path, client) -> str:
     import trimesh
-    from falloff.engine import Mesh
     from falloff.engine.bake import bake
-    from falloff.engine.transfer import transfer_rig
 
     proxy = torus(40, 25) if smoke else torus(100, 100)
     sizes = [(60, 40), (120, 80)] if smoke else [(316, 316), (1000, 1000)]
@@ -139,41 +137,21 @@ def section_scale(smoke: bool, tmp: Path, client) -> str:
         target = tmp / f"dense{n * m}" / "ring.ply"
         target.parent.mkdir()
         trimesh.Trimesh(dense.vertices, dense.faces, process=False).export(target)
-        stage = {}
-        t = time.perf_counter()
-        loaded = Mesh.load(target)
-        stage["load"] = time.perf_counter() - t
-        t = time.perf_counter()
-        rig = transfer_rig(proxy_rig, loaded)
-        stage["transfer"] = time.perf_counter() - t
-        t = time.perf_counter()
-        rig.weights()
-        stage["weights"] = time.perf_counter() - t
-        for fmt, fn in (("glb", rig.export_gltf), ("npz", rig.export_npz), ("xml", rig.export_maya)):
-            t = time.perf_counter()
-            fn(tmp / f"stage.{fmt}")
-            stage[fmt] = time.perf_counter() - t
         t = time.perf_counter()
         (res,) = bake([project], tmp / f"out{n * m}", FORMATS, target_mesh=target, mode="serial", force=True)
         total = time.perf_counter() - t
         assert res.status == "baked", res.error
+        st = res.stages
+        rest = total - sum(st[k] for k in ("load target", "transfer", "weights", "gltf", "npz", "maya"))
         rows.append(
-            [
-                f"{dense.n_vertices:,}",
-                stage["load"],
-                stage["transfer"],
-                stage["weights"],
-                stage["glb"],
-                stage["npz"],
-                stage["xml"],
-                total,
-            ]
-        )
+            [f"{dense.n_vertices:,}", st["load target"], st["transfer"], st["weights"], st["gltf"], st["npz"],
+             st["maya"], rest, total]
+        )  # fmt: skip
         largest = (target, dense.n_vertices)
     text = table(
         f"2. One project as its mesh grows: 3 deformers painted on a {proxy.n_vertices:,}-vertex proxy torus, "
         "transferred to the dense torus (seconds)",
-        ["dense vertices", "load mesh", "transfer", "weights", "glb", "npz", "maya xml", "whole bake()"],
+        ["dense vertices", "load mesh", "transfer", "weights", "glb", "npz", "maya xml", "rest", "whole bake()"],
         rows,
     )
     target, nv = largest

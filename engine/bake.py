@@ -147,6 +147,9 @@ class BakeResult:
         Of the baked mesh (the target mesh, with a transfer).
     tasks : int
         Number of tasks the item ran as (more than 1 when split per deformer).
+    stages : dict of str to float
+        Seconds per stage: ``open`` (read the project, hash the inputs), ``load target``,
+        ``transfer``, ``weights``, one per format (``gltf``, ``npz``, ...), ``manifest``.
     """
 
     project: str
@@ -159,6 +162,7 @@ class BakeResult:
     n_vertices: int | None = None
     n_deformers: int | None = None
     tasks: int = 1
+    stages: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -425,7 +429,8 @@ def write_usda(path: str, rig: Rig) -> None:
         return "[" + ", ".join("(" + ", ".join(fmt % v for v in row) + ")" for row in flat) + "]"
 
     def mat(t: np.ndarray) -> str:
-        return f"( (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), ({t[0]!r}, {t[1]!r}, {t[2]!r}, 1) )"
+        x, y, z = (float(c) for c in t)
+        return f"( (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), ({x!r}, {y!r}, {z!r}, 1) )"
 
     rest = [mat(np.zeros(3))] + [mat(p) for p in pivots]
     bind = rest
@@ -472,10 +477,11 @@ def write_usda(path: str, rig: Rig) -> None:
     _atomic_bytes(path, "\n".join(lines).encode("utf-8"))
 
 
-def _write_outputs(item: BakeItem, rig: Rig) -> list[str]:
+def _write_outputs(item: BakeItem, rig: Rig, stages: dict[str, float] | None = None) -> list[str]:
     os.makedirs(item.out_dir, exist_ok=True)
     files = []
     for fmt in item.formats:
+        t = time.perf_counter()
         path = item.output(fmt)
         if fmt == "gltf":
             rig.export_gltf(path)
@@ -494,6 +500,8 @@ def _write_outputs(item: BakeItem, rig: Rig) -> list[str]:
             else:
                 write_usda(path, rig)
         files.append(path)
+        if stages is not None:
+            stages[fmt] = _since(t)
     return files
 
 
@@ -501,29 +509,39 @@ def _write_outputs(item: BakeItem, rig: Rig) -> list[str]:
 
 
 def _open(item: BakeItem) -> tuple[Rig, str]:
-    """The rig to bake (fresh: nothing seeded from the file, so every weight is recomputed) and its key."""
+    """The saved rig and the item's content key (cheap: no transfer, no weights)."""
+    from .rig import Rig
+
+    saved = Rig.open(item.project)
+    digest = _file_digest(item.target_mesh) if item.target_mesh is not None else None
+    return saved, content_key(saved, item.formats, digest)
+
+
+def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
+    """The rig to bake: on the target mesh when there is one, and fresh (nothing seeded from the
+    file), so that every weight is recomputed from the regions."""
     import warnings
 
     from .rig import Rig
 
-    saved = Rig.open(item.project)
-    digest = None
     source = saved
     if item.target_mesh is not None:
         from .mesh import Mesh
         from .transfer import transfer_rig
 
-        digest = _file_digest(item.target_mesh)
+        t = time.perf_counter()
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+            warnings.simplefilter("ignore")  # a dense scan's few zero-area faces are fine here
             dense = Mesh.load(item.target_mesh)
+        stages["load target"] = _since(t)
+        t = time.perf_counter()
         source = transfer_rig(saved, dense)
-    key = content_key(saved, item.formats, digest)
+        stages["transfer"] = _since(t)
     rig = Rig(source.mesh, blend=source.blend)
     for j, d in enumerate(source.deformers):
         rig.add(d.copy(), color=source.colors[j], hidden=source.hidden[j], locked=source.locked[j])
     rig.clear_history()
-    return rig, key
+    return rig
 
 
 def _failed(item: BakeItem, exc: BaseException, t0: float) -> BakeResult:
@@ -566,19 +584,32 @@ def bake_item(
     if on_start is not None:
         on_start(it.project)
     try:
-        rig, key = _open(it)
-        base = {"n_vertices": rig.mesh.n_vertices, "n_deformers": len(rig), "key": key}
+        stages: dict[str, float] = {}
+        saved, key = _open(it)
+        stages["open"] = _since(t0)
         if not it.force:
             files = _current(it, key)
-            if files is not None:
-                return BakeResult(it.project, it.name, "skipped", files, seconds=_since(t0), **base).to_dict()
+            if files is not None:  # checked before any transfer or weight: a resume costs little
+                nv = (_read_manifest(it) or {}).get("n_vertices")
+                return BakeResult(
+                    it.project, it.name, "skipped", files, seconds=_since(t0), key=key,
+                    n_vertices=nv if isinstance(nv, int) else None, n_deformers=len(saved),
+                ).to_dict()  # fmt: skip
+        rig = _prepare(it, saved, stages)
+        base = {"n_vertices": rig.mesh.n_vertices, "n_deformers": len(rig), "key": key, "stages": stages}
         if split_vertices is not None and rig.mesh.n_vertices >= split_vertices and len(rig) > 1:
+            t = time.perf_counter()
             staging = _stage(it, rig, key)
+            stages["stage"] = _since(t)
             res = BakeResult(it.project, it.name, "split", seconds=_since(t0), **base).to_dict()
             return {**res, "staging": staging}
+        t = time.perf_counter()
         rig.weights()
-        files = _write_outputs(it, rig)
+        stages["weights"] = _since(t)
+        files = _write_outputs(it, rig, stages)
+        t = time.perf_counter()
         _write_manifest(it, key, rig, _since(t0))
+        stages["manifest"] = _since(t)
         return BakeResult(it.project, it.name, "baked", files, seconds=_since(t0), **base).to_dict()
     except Exception as exc:  # one item's failure never stops the batch
         return _failed(it, exc, t0).to_dict()
@@ -639,11 +670,18 @@ def deformer_groups(n_deformers: int, n_workers: int) -> list[list[int]]:
 
 
 def finish_split(
-    item: dict[str, Any], staging: str, key: str, t0_seconds: float, groups: list[list[int]], *blocks: np.ndarray
+    item: dict[str, Any],
+    staging: str,
+    key: str,
+    prepared: dict[str, Any],
+    groups: list[list[int]],
+    *blocks: np.ndarray,
 ) -> dict[str, Any]:
     """Install the weights computed by :func:`weigh_deformers`, write the exports and the manifest (a Dask task)."""
     it = BakeItem.from_dict(item)
     t0 = time.perf_counter()
+    t0_seconds = float(prepared["seconds"])
+    stages = dict(prepared.get("stages") or {})
     try:
         rig = _load_stage(staging)
         n = rig.mesh.n_vertices
@@ -657,7 +695,7 @@ def finish_split(
             raise FalloffError(f"weights for deformers {sorted(cols)} but the rig has {len(rig)}")
         for j, d in enumerate(rig.deformers):
             rig._seed(d, d.fingerprint(), cols[j])  # no public way to install computed weights on a Rig
-        files = _write_outputs(it, rig)
+        files = _write_outputs(it, rig, stages)
         _write_manifest(it, key, rig, t0_seconds + _since(t0))
         with contextlib.suppress(OSError):
             os.unlink(staging)
@@ -673,6 +711,7 @@ def finish_split(
             n_vertices=n,
             n_deformers=len(rig),
             tasks=len(groups) + 2,
+            stages=stages,
         ).to_dict()
     except Exception as exc:
         return _failed(it, exc, t0).to_dict()
@@ -924,7 +963,7 @@ def _run_dask(
                     it.to_dict(),
                     staging,
                     key,
-                    float(out["seconds"]),
+                    {"seconds": float(out["seconds"]), "stages": out.get("stages") or {}},
                     groups,
                     *cols,
                     key=f"falloff-finish-{batch}-{i}",

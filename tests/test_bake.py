@@ -142,6 +142,8 @@ def _no_temp_files(out: Path) -> None:
 def test_every_format_holds_the_recomputed_weights(projects, expected, tmp_path):
     res = bake([str(projects["alpha"]), str(projects["charlie"])], tmp_path, "gltf,npz,maya,json,usd", mode="serial")
     assert [r.status for r in res] == ["baked", "baked"]
+    assert set(res[0].stages) == {"open", "weights", "gltf", "npz", "maya", "json", "usd", "manifest"}
+    assert sum(res[0].stages.values()) <= res[0].seconds
     for n in ("alpha", "charlie"):
         w, names = expected[n]
         npz, nm = export.read_npz(tmp_path / f"{n}.npz", n_vertices=len(w))
@@ -350,3 +352,23 @@ def test_dask_worker_killed_mid_batch(projects, serial, cluster, tmp_path):
         w, _ = export.read_npz(r.outputs[1])
         np.testing.assert_array_equal(w, export.read_npz(serial / f"{n}.npz")[0])
     _no_temp_files(tmp_path / "out")
+
+
+def test_usd_output_is_a_valid_skinned_stage(projects, tmp_path):
+    """Checked by Pixar's USD when it is installed (``pip install usd-core``); skipped otherwise."""
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom, UsdSkel
+
+    (r,) = bake([projects["charlie"]], tmp_path, "usd", mode="serial")
+    stage = Usd.Stage.Open(r.outputs[0])
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Rig"))
+    cache = UsdSkel.Cache()
+    cache.Populate(root, Usd.TraverseInstanceProxies())
+    (binding,) = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())
+    skel = cache.GetSkelQuery(binding.GetSkeleton())
+    assert [str(j) for j in skel.GetJointOrder()] == ["falloff_root", "falloff_root/left", "falloff_root/right"]
+    (target,) = binding.GetSkinningTargets()
+    assert target.HasJointInfluences() and target.GetNumInfluencesPerComponent() == 4
+    pts = UsdGeom.Mesh(target.GetPrim()).GetPointsAttr().Get()
+    assert len(pts) == 441
+    assert target.ComputeSkinnedPoints(skel.ComputeSkinningTransforms(Usd.TimeCode.Default()), pts, 0)

@@ -149,7 +149,16 @@ def test_bake_onto_a_target_mesh(proxy, dense, tmp_path):
     x = Mesh.load(target).vertices[:, 0]
     a, b = 7 / 30, 20 / 30
     np.testing.assert_allclose(w[:, 0], np.clip((b - x) / (b - a), 0, 1), atol=1e-6)  # PLY holds float32
-    assert bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")[0].status == "skipped"
+    # A rerun decides from the hashes alone: no transfer (made to fail here), no weights.
+    import falloff.engine.transfer as transfer_module
+
+    def no_transfer(*args, **kwargs):
+        raise AssertionError("a current item was transferred again")
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(transfer_module, "transfer_rig", no_transfer)
+        (r,) = bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")
+    assert r.status == "skipped" and r.n_vertices == dm.n_vertices
     # Another target mesh (the same grid, moved a little) is another bake.
     trimesh.Trimesh(dm.vertices + [0, 0, 0.01], dm.faces, process=False).export(target)
     assert bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")[0].status == "baked"
