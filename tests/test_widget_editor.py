@@ -284,3 +284,19 @@ def test_coalescer_runs_only_the_latest():
     c.wait(10)
     assert sorted(map(str, ran)) == ["hover", "recompute"]
     c.close()
+
+
+def test_a_failing_mouse_handler_shows_in_the_status_line(editor, monkeypatch):
+    ed = editor
+    ed.set_mode("paint")
+
+    def broken(ndc):
+        raise RuntimeError("picking failed")
+
+    monkeypatch.setattr(ed, "_pick", broken)
+    ed.viewport.screen_down.uv = uv_of([0.0, 0.0])  # must not raise into the widget machinery
+    assert "picking failed" in ed.status.value
+    monkeypatch.undo()
+    ed.viewport.screen_up.uv = uv_of([0.0, 0.0])
+    gesture(ed, [ndc_of_vertex(ed, 220)])
+    assert 220 in ed.rig["d"].focal

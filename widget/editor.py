@@ -44,6 +44,39 @@ _CSS = """
 """
 
 
+def _safe(handler: Any) -> Any:
+    """Wrap a widget event handler: an unexpected error shows in the status line, nothing breaks."""
+
+    def run(self: WeightEditor, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return handler(self, *args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - the editor must stay usable
+            self._show_error(exc)
+            return None
+
+    run.__name__ = handler.__name__
+    run.__doc__ = handler.__doc__
+    return run
+
+
+HELP = """
+<div style='font-size:12px;line-height:1.5'>
+<b>Orbit</b>: drag to turn the camera, wheel to zoom, right-drag to pan. <b>Paint</b>: drag on the mesh to
+paint with the chosen tool; the camera stays still, so an orbit never paints.<br>
+<b>Brush</b> paints every vertex within the radius <i>measured over the surface</i> (it does not bleed
+through a lip into the other lip). <b>Marquee</b> / <b>Lasso</b>: drag a rectangle / draw a shape; only
+vertices you can see are selected. <b>Sphere</b> / <b>Box</b>: click the surface to select what lies inside.<br>
+<b>Focal</b> gets full weight, the weight fades to 0 across <b>Falloff</b>, <b>Erase</b> makes vertices
+unaffected. A Falloff stroke never eats the focal region. Grow / Shrink / Invert / Clear act on the
+target region. Each stroke, drag or click is one <b>Undo</b> step.<br>
+<b>Weights</b> shows the active deformer (0 light, 1 dark); <b>Blend</b> every deformer in its color
+(untick Gradations to see where they overlap); <b>Deformed</b> moves the active deformer's control
+with the sliders. Hover the mesh for D_focal, D_falloff and W = D_falloff / (D_focal + D_falloff),
+before and after the warp curve.
+</div>
+"""
+
+
 def _as_rig(model: Any) -> Rig:
     if isinstance(model, Rig):
         return model
@@ -325,7 +358,10 @@ class WeightEditor(W.VBox):
                 align_items="center", justify_content="space-between", border_top="1px solid #dde", padding="3px 0 0 0"
             ),
         )
-        self._children = [self.title, toolbar1, toolbar2, W.HBox([left, right]), statusbar]
+        self.help = W.Accordion(children=[W.HTML(HELP)], selected_index=None)
+        self.help.set_title(0, "How to use")
+        self.help.add_class("falloff-help")
+        self._children = [self.title, toolbar1, toolbar2, W.HBox([left, right]), statusbar, self.help]
 
     # ================================================================== public controller API
     def select_deformer(self, name: str) -> None:
@@ -586,6 +622,7 @@ class WeightEditor(W.VBox):
         """The surface point under the mouse, ray cast in Python through the synced camera."""
         return S.pick(self.mesh, self.viewport.view_projection(), ndc)
 
+    @_safe
     def _on_screen_down(self, change: dict) -> None:
         uv = change["new"]
         if list(uv) == _SENTINEL_UV:
@@ -614,6 +651,7 @@ class WeightEditor(W.VBox):
             self.viewport.show_marker(self.tool, point, float(self.radius.value))
             self.select_primitive(self.tool, point)
 
+    @_safe
     def _on_screen_move(self, change: dict) -> None:
         uv = change["new"]
         if list(uv) == _SENTINEL_UV:
@@ -655,6 +693,7 @@ class WeightEditor(W.VBox):
         self._last_dab = point
         self._dab(point, face)
 
+    @_safe
     def _on_screen_up(self, change: dict) -> None:
         uv = change["new"]
         if list(uv) == _SENTINEL_UV:
@@ -681,6 +720,7 @@ class WeightEditor(W.VBox):
             if len(poly) >= 3:
                 self.select_lasso(poly)
 
+    @_safe
     def _on_screen_leave(self, change: dict) -> None:
         """The mouse left the canvas: a brush stroke ends (its release may happen outside)."""
         if list(change["new"]) == _SENTINEL_UV:
@@ -706,6 +746,7 @@ class WeightEditor(W.VBox):
         self.paint_at(point, face)
 
     # ================================================================== warp curve, control sliders
+    @_safe
     def _on_warp_change(self, warp: Warp, final: bool) -> None:
         if self.active is None:
             return
@@ -718,6 +759,7 @@ class WeightEditor(W.VBox):
         if final:
             self._commit_txn()
 
+    @_safe
     def _on_pose(self, _change: dict) -> None:
         if getattr(self, "_pose_syncing", False) or self.active is None:
             return
