@@ -72,8 +72,11 @@ def _pairs(value: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
             idx, vals = value
         except (TypeError, ValueError):
             raise RegionError(f"{what} must be a dict {{vertex: value}} or a pair (indices, values)") from None
-    i = np.asarray(idx).ravel()
-    v = np.asarray(vals, dtype=np.float64).ravel()
+    try:
+        i = np.asarray(idx).ravel()
+        v = np.asarray(vals, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise RegionError(f"{what} must be vertex indices and numbers, e.g. {{12: 0.5}} or ([12], [0.5])") from None
     if v.size == 1 and i.size > 1:
         v = np.full(i.size, float(v[0]))
     if i.size != v.size:
@@ -154,7 +157,10 @@ class Deformer:
         """Indices (mesh-independent) or, for a bool mask, the mask kept to check its length later."""
         if sel is None:
             return np.zeros(0, dtype=np.int64)
-        arr = np.asarray(sel if not isinstance(sel, range | set | frozenset) else sorted(sel))
+        try:
+            arr = np.asarray(sel if not isinstance(sel, range | set | frozenset) else sorted(sel))
+        except (TypeError, ValueError):  # ragged nesting, unsortable sets
+            raise RegionError(f"{what} must be a flat list of vertex indices or a bool mask") from None
         if arr.dtype == bool:
             if arr.ndim != 1:
                 raise RegionError(f"{what} mask must be one-dimensional")
@@ -178,9 +184,12 @@ class Deformer:
                 raise TypeError("warp must be a falloff.engine.Warp (e.g. Warp.cubic())")
         elif key == "name":
             if not isinstance(value, str) or not value.strip():
-                raise ValueError("a deformer needs a non-empty name")
+                raise RegionError("a deformer needs a non-empty name (a str)")
         elif key == "position" and value is not None:
-            p = np.asarray(value, dtype=np.float64).ravel()
+            try:
+                p = np.asarray(value, dtype=np.float64).ravel()
+            except (TypeError, ValueError):
+                p = np.zeros(0)
             if p.shape != (3,) or not np.isfinite(p).all():
                 raise ControlError("position must be three finite numbers (x, y, z)")
             value = p
@@ -230,7 +239,10 @@ class Deformer:
 
     def set_limits(self, max_weight: float, min_weight: float) -> None:
         """Set both weight limits at once (claims 5 and 6): 0 <= min_weight <= max_weight <= 1."""
-        hi, lo = float(max_weight), float(min_weight)
+        try:
+            hi, lo = float(max_weight), float(min_weight)
+        except (TypeError, ValueError):
+            raise RegionError(f"weight limits must be numbers, got {max_weight!r} and {min_weight!r}") from None
         if not (np.isfinite(hi) and np.isfinite(lo)) or not 0.0 <= lo <= hi <= 1.0:
             raise RegionError(
                 f"weight limits need 0 <= min_weight <= max_weight <= 1, got min {lo}, max {hi}"
