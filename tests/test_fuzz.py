@@ -198,6 +198,54 @@ def test_any_warp_points_give_a_warp_or_a_warp_error(pts):
         assert np.isfinite(y).all() and y.min() >= 0 and y.max() <= 1
 
 
+JSON = st.recursive(
+    st.none() | st.booleans() | st.integers(-(10**20), 10**20) | st.floats() | st.text(max_size=5),
+    lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=8), c, max_size=4),
+    max_leaves=12,
+)
+FIELDS = st.sampled_from(
+    [
+        "name",
+        "focal",
+        "falloff",
+        "metric",
+        "warp",
+        "max_weight",
+        "min_weight",
+        "offsets",
+        "overrides",
+        "position",
+        "control",
+        "kind",
+        "points",
+        "matrix",
+        "pivot",
+        "lower",
+        "upper",
+        "shape",
+        "rest",
+        "deformed",
+        "vertices",
+        "faces",
+        "outside",
+    ]
+)
+WORDS = st.sampled_from(["d", "surface", "custom", "bspline", "matrix", "lattice", "curve", "rest"])
+
+
+@SETTINGS
+@given(d=st.dictionaries(FIELDS, JSON | st.lists(st.integers(0, 50), max_size=5) | WORDS, max_size=8))
+def test_saved_descriptions_raise_only_falloff_errors(d):
+    """Deformer / Warp / control descriptions as a project file may hold them, with anything in them."""
+    from falloff.engine.controls import control_from_dict
+
+    for build in (Deformer.from_dict, Warp.from_dict, control_from_dict):
+        try:
+            build(d)
+        except FalloffError:
+            pass
+
+
 # ----------------------------------------------------------------------------------- blends
 
 
