@@ -1,7 +1,7 @@
 """Every notebook in notebooks/ runs top to bottom without an error (CI keeps them from rotting).
 
-Each notebook is read from the repository, executed in memory with nbclient in a fresh temporary
-folder (its working directory: files it writes land there), and never written back. The kernel is
+Each notebook is copied to a fresh temporary folder and executed there with nbclient (that folder
+is its working directory, so files it writes land there); the repository's copy is never written. The kernel is
 this interpreter (the project venv) through a kernelspec written to a temporary folder, so no
 user- or system-installed kernel is picked up. The widget cells run too: the editor is created,
 displayed and driven from code, with no browser.
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -66,7 +67,9 @@ def execute(path: Path, workdir: Path, timeout: int = CELL_TIMEOUT):
     (kdir / "kernel.json").write_text(json.dumps(spec))
     run = workdir / "run"
     run.mkdir(exist_ok=True)
-    nb = nbformat.read(path, as_version=4)
+    copy = run / path.name  # the notebook runs as a temporary copy: the repository's file is only read
+    shutil.copyfile(path, copy)
+    nb = nbformat.read(copy, as_version=4)
     km = KernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(specs)]))
     client = NotebookClient(
         nb,
