@@ -296,7 +296,12 @@ class WeightEditor(W.VBox):
         self.status = W.HTML()
         self.status.add_class("falloff-status")
         self.progress = W.FloatProgress(
-            value=0.0, min=0.0, max=1.0, bar_style="info", layout=W.Layout(width="160px", visibility="hidden")
+            value=0.0,
+            min=0.0,
+            max=1.0,
+            bar_style="info",
+            style={"description_width": "initial"},
+            layout=W.Layout(width="240px", visibility="hidden"),
         )
         self.progress.add_class("falloff-progress")
 
@@ -844,7 +849,7 @@ class WeightEditor(W.VBox):
         t0 = time.perf_counter()
         k = len(self.rig)
         if first:
-            self._progress(0.0, "first precompute")
+            self._progress(0.0, "Preparing")
             S.pick(self.mesh, self.viewport.view_projection(), [0.0, 0.0])  # builds the ray-casting scene
             if self.mesh.n_faces:  # compiles the brush's distance front before the first dab
                 S.brush(self.mesh, self.mesh.vertices[self.mesh.faces[0, 0]], 1e-9, face=0)

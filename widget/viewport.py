@@ -162,6 +162,8 @@ class Viewport:
             antialias=True,
         )
         self.renderer.add_class("falloff-viewport")
+        self.renderer.layout.width = f"{self.width + 2}px"  # the canvas plus its border, no gutter
+        self.renderer.layout.height = f"{self.height + 2}px"
         self.reset_view()
 
     # ------------------------------------------------------------------ camera
