@@ -412,7 +412,7 @@ def project_info(path: str | os.PathLike[str]) -> dict[str, Any]:
     con = _connect_ro(p)
     try:
         return _read_meta(con, p)
-    except sqlite3.DatabaseError as exc:
+    except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
         raise ProjectFileError(f"{p} is damaged or not a falloff project ({exc})") from None
     finally:
         con.close()
@@ -433,7 +433,7 @@ def open_rig(path: str | os.PathLike[str]) -> Rig:
     try:
         _read_meta(con, p)
         return _read_rig(con, p)
-    except sqlite3.DatabaseError as exc:
+    except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
         raise ProjectFileError(f"{p} is damaged (SQLite: {exc}); restore it from a backup") from None
     finally:
         con.close()
@@ -544,7 +544,7 @@ def read_blended(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[str]]:
         rows, cols, blob = _one(con, "SELECT n_rows, n_cols, weights FROM blended", "blended", p)
         w = _array(blob, "<f8", (rows, cols), "the blended weights", p)
         names = [_text(n, "a deformer name", p) for (n,) in con.execute("SELECT name FROM deformers ORDER BY ord")]
-    except sqlite3.DatabaseError as exc:
+    except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
         raise ProjectFileError(f"{p} is damaged (SQLite: {exc})") from None
     finally:
         con.close()

@@ -344,6 +344,8 @@ HOSTILE = {
     "duplicate-names": (_dup_names, (), ("already has a deformer named 'a'",)),
     "blend-unknown": ("UPDATE rig SET blend='x'", (), ("unknown blend mode",)),
     "blend-blob": ("UPDATE rig SET blend=x'00'", (), ("must be text",)),
+    "name-not-utf8": ("UPDATE deformers SET name=CAST(x'ff8b41' AS TEXT) WHERE ord=0", (), ("damaged", "utf-8")),
+    "format-not-utf8": ("UPDATE meta SET value=CAST(x'c3' AS TEXT) WHERE key='format'", (), ("damaged", "utf-8")),
     "no-mesh-row": ("DELETE FROM mesh", (), ("0 mesh rows",)),
     "no-deformers-table": ("DROP TABLE deformers", (), ("lacks the deformers",)),
     "view-instead-of-table": (_view, (), ("lacks the deformers",)),
@@ -404,6 +406,18 @@ def test_hostile_project_files(base, tmp_path, case):
             assert w.lower() in msg, (w, msg)
         assert p.read_bytes() == before  # opening never writes
     assert not os.path.exists("/tmp/falloff-pwned")
+
+
+def test_raw_bytes_that_are_not_utf8(base, tmp_path):
+    # Found by atheris: a non-UTF-8 byte in a text the opener reads escaped as UnicodeDecodeError.
+    p = tmp_path / "x.falloff"
+    data = base.read_bytes()
+    assert data.count(b"falloff-project") == 1
+    p.write_bytes(data.replace(b"falloff-project", b"falloff-proj\x8bct"))
+    with pytest.raises(ProjectFileError, match="damaged"):
+        Rig.open(p)
+    with pytest.raises(ProjectFileError, match="refusing to overwrite"):
+        _rig().save(p)  # and a save does not replace it blindly
 
 
 @pytest.mark.parametrize(
