@@ -31,6 +31,7 @@ from common import machine, shared, table  # noqa: E402
 
 BEGIN, END = "<!-- bake results -->", "<!-- end bake results -->"
 FORMATS = "gltf,npz,maya"
+REPEAT = 3
 
 
 def torus(n: int, m: int | None = None, R: float = 1.0, r: float = 0.35):
@@ -106,17 +107,21 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
             ("local processes (2 workers, pool start included)", {"mode": "processes", "workers": 2}),
             ("Dask LocalCluster (2 worker processes, started)", {"scheduler": client}),
         )
-        for label, kw in ways:
-            out = tmp / f"out{b}-{label.split()[0]}"
-            t = time.perf_counter()
-            res = bake(paths, out, FORMATS, force=True, **kw)
-            dt = time.perf_counter() - t
-            assert all(r.status == "baked" for r in res), [r.error for r in res if r.error]
-            rows.append([what, label, n, dt, n / dt])
-    rows.append(["", f"(LocalCluster start: {start:.1f} s, not counted above)", "", float("nan"), float("nan")])
+        times: dict[str, list[float]] = {label: [] for label, _ in ways}
+        for _ in range(1 if smoke else REPEAT):  # interleaved, so a burst of load hits every way alike
+            for label, kw in ways:
+                out = tmp / f"out{b}-{label.split()[0]}"
+                t = time.perf_counter()
+                res = bake(paths, out, FORMATS, force=True, **kw)
+                times[label].append(time.perf_counter() - t)
+                assert all(r.status == "baked" for r in res), [r.error for r in res if r.error]
+        for label, ts in times.items():
+            rows.append([what, label, n, min(ts), float(np.median(ts)), n / min(ts)])
+    rows.append(["", f"(LocalCluster start: {start:.1f} s, not counted above)", "", *[float("nan")] * 3])
     return table(
-        f"1. Items per second: batches of projects with 2-3 deformers each, formats {FORMATS}",
-        ["projects", "where", "items", "seconds", "items / s"],
+        f"1. Items per second: batches of projects with 2-3 deformers each, formats {FORMATS} "
+        f"(best and median of {1 if smoke else REPEAT} runs)",
+        ["projects", "where", "items", "best s", "median s", "items / s (best)"],
         rows,
     )
 

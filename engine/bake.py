@@ -10,9 +10,10 @@ folder as ``NAME.glb`` (glTF skin), ``NAME.npz``, ``NAME.xml`` (Maya deformerWei
 Resume
     The manifest holds the item's **content key**: a SHA-256 of the mesh arrays, the blend mode,
     each deformer's name, lock and :meth:`~falloff.engine.Deformer.fingerprint`, the target
-    mesh file's bytes and the formats. A rerun skips an item whose key matches its manifest and
-    whose outputs are all present at the recorded sizes; anything else is redone. The manifest is
-    written last, so an interrupted item has none (or a stale one) and is redone.
+    mesh file's bytes, the formats and the falloff version. A rerun skips an item whose key
+    matches its manifest and whose outputs are all present at the recorded sizes, before any
+    transfer or weight is computed; anything else is redone. The manifest is written last, so
+    an interrupted item has none (or a stale one) and is redone. ``force=True`` redoes all.
 Atomic outputs
     Every file is written to a temporary file in the output folder and moved into place with
     ``os.replace``: a reader never sees half a file, and a killed bake leaves the old one.
@@ -26,8 +27,9 @@ Where it runs
     gets one task per project, holding paths and plain data only, and reschedules the tasks of
     a worker that dies; a project whose mesh has at least ``split_vertices`` vertices gets one
     task per deformer (plus one to prepare and one to export; deformers share tasks when the
-    cluster has fewer workers than deformers), so one huge asset spreads over the cluster. Dask
-    is imported only in that mode.
+    cluster has fewer workers than deformers), so one huge asset spreads over the cluster. The
+    workers read and write the paths they are given, so they need the same file system (a
+    shared volume) as the machine that starts the bake. Dask is imported only in that mode.
 
 >>> from falloff.engine.bake import bake
 >>> results = bake(["assets/*.falloff"], "baked/", formats=("gltf", "npz", "maya"))
@@ -66,10 +68,13 @@ __all__ = [
     "bake",
     "bake_item",
     "content_key",
+    "deformer_groups",
     "expand_projects",
+    "finish_split",
     "parse_formats",
     "plan",
     "summary_table",
+    "weigh_deformers",
     "write_usda",
 ]
 
