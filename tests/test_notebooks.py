@@ -70,7 +70,11 @@ def execute(path: Path, workdir: Path, timeout: int = CELL_TIMEOUT):
     copy = run / path.name  # the notebook runs as a temporary copy: the repository's file is only read
     shutil.copyfile(path, copy)
     nb = nbformat.read(copy, as_version=4)
-    km = KernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(specs)]))
+    km = KernelManager(
+        kernel_name=KERNEL_NAME,
+        kernel_spec_manager=KernelSpecManager(kernel_dirs=[str(specs)]),
+        connection_file=str(workdir / "connection.json"),  # not in the user's Jupyter runtime dir
+    )
     client = NotebookClient(
         nb,
         km=km,
