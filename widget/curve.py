@@ -168,8 +168,8 @@ class WarpCurveEditor:
     def set_enabled(self, enabled: bool) -> None:
         """Grey out the editor (a locked deformer, or none)."""
         self.preset.disabled = not enabled
-        self.add_button.disabled = not (enabled and self.editable)
-        self.remove_button.disabled = not (enabled and self.editable)
+        self.add_button.disabled = not enabled  # on linear / cubic it starts a custom curve
+        self.remove_button.disabled = not (enabled and self.editable and len(self.points) > 2)
         self.handles.enable_move = bool(enabled and self.editable)
 
     def set_preset(self, kind: str, notify: bool = True) -> None:

@@ -171,6 +171,16 @@ class LabPage:
         (self.artifacts / f"{name}.png").write_bytes(png)
         return Image.open(io.BytesIO(png)).convert("RGB")
 
+    def snap_changed(self, name: str, before: Image.Image, timeout: float = 8.0, pixels: int = 50) -> Image.Image:
+        """Screenshot until the canvas differs from ``before`` (the redraw has landed), then once more."""
+        deadline = time.monotonic() + timeout
+        img = self.snap(name)
+        while changed_pixels(before, img) <= pixels and time.monotonic() < deadline:
+            self.page.wait_for_timeout(150)
+            img = self.snap(name)
+        self.page.wait_for_timeout(250)  # a frame or two more: the whole recolor is drawn
+        return self.snap(name)
+
     def snap_page(self, name: str) -> None:
         """Screenshot the whole editor widget (kept as ``<name>.png``)."""
         ed = self.page.locator(".falloff-editor").first

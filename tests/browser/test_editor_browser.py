@@ -136,7 +136,7 @@ def test_paint_focal_stroke(lab_page):
     assert set(ids[:1]) <= focal and set(ids[-1:]) <= focal, "the stroke's ends were not painted"
     w = np.array(st["w"])
     assert np.all(w[list(focal)] == 1.0)
-    after = p.snap("02-after-focal")
+    after = p.snap_changed("02-after-focal", before)
     assert count_hue(after, FOCAL_HUE) > 200 > count_hue(before, FOCAL_HUE)
     assert changed_pixels(before, after) > 200
 
@@ -167,7 +167,7 @@ def test_paint_falloff_stroke(lab_page):
     text = p.page.locator(".falloff-readout").first.inner_text()
     assert "D_focal" in text and "raw W" in text and "warped W" in text and f"vertex {ids[2]}" in text, text
     p.page.mouse.move(5, 5)
-    after = p.snap("03-after-falloff")
+    after = p.snap_changed("03-after-falloff", before)
     assert count_hue(after, FALLOFF_HUE) > 200 > count_hue(before, FALLOFF_HUE)
     assert count_hue(after, FOCAL_HUE) > 100
 
@@ -177,7 +177,7 @@ def test_weights_display(lab_page):
     before = p.snap("04-before-weights")
     p.click_button("falloff-display", "Weights")
     settle(p)
-    after = p.snap("04-weights")
+    after = p.snap_changed("04-weights", before)
     assert p.value("editor.display") == "weights"
     # weights display: gray ramp, focal (W = 1) darkest, no region colors left
     assert count_hue(after, FOCAL_HUE) < 50 and count_hue(after, FALLOFF_HUE) < 50
@@ -211,7 +211,7 @@ def test_drag_warp_curve_point(lab_page):
     assert st["h"][-2:] == ["warp deformer1", "warp curve"], st["h"]  # the preset, then one drag = one step
     after_w = np.array(p.value("editor.rig.deformer_weights(0).tolist()"))
     assert np.sum(after_w < before_w - 1e-6) > 10
-    after = p.snap("05-after-curve")
+    after = p.snap_changed("05-after-curve", before)
     assert changed_pixels(before, after) > 50
     p.page.locator(".falloff-curve").first.screenshot(path=str(p.artifacts / "05-curve-editor.png"))
 
@@ -232,7 +232,7 @@ def test_blend_and_second_deformer(lab_page):
     settle(p)
     n2 = p.value("len(editor.rig['deformer2'].focal)")
     assert n2 > 5
-    two = p.snap("06-blend-two")
+    two = p.snap_changed("06-blend-two", one)
     hue0 = _hue(st[2][0])
     hue1 = _hue(st[2][1])
     assert count_hue(two, hue0, 12) > 100, "first deformer's color missing in blend view"
@@ -242,7 +242,7 @@ def test_blend_and_second_deformer(lab_page):
     p.click(".falloff-undo")
     settle(p)
     assert p.value("len(editor.rig['deformer2'].focal)") == 0
-    undone = p.snap("07-after-undo")
+    undone = p.snap_changed("07-after-undo", two)
     assert count_hue(undone, hue1, 12) < 50
     assert changed_pixels(two, undone) > 50
 
@@ -268,7 +268,7 @@ def test_deformed_display_moves_the_mesh(lab_page):
         " float(_np.abs(editor.rig.deform() - editor.mesh.vertices).max())]"
     )
     assert moved[0] > 0.01 and moved[1] > 0.01
-    after = p.snap("08-deformed")
+    after = p.snap_changed("08-deformed", before)
     p.snap_page("08-editor-deformed")
     assert changed_pixels(before, after) > 100
 
