@@ -19,6 +19,7 @@ from __future__ import annotations
 import faulthandler
 import logging
 import os
+import re
 
 import numpy as np
 import pytest
@@ -418,9 +419,17 @@ def project_bytes(tmp_path_factory) -> bytes:
 @SETTINGS
 @given(data=st.data())
 def test_rig_open_on_mutated_project_files_raises_only_falloff_errors(tmp_path_factory, project_bytes, data):
-    blob = data.draw(mutations(project_bytes))
-    if data.draw(st.booleans()):  # keep the length: corrupt pages in place, the harder case for SQLite
-        blob = (blob + project_bytes[len(blob) :])[: len(project_bytes)]
+    if data.draw(st.booleans()):  # hit the text the opener reads: names, JSON, meta values, schema
+        blob = bytearray(project_bytes)
+        runs = [m.span() for m in re.finditer(rb"[ -~]{4,}", project_bytes)]
+        for _ in range(data.draw(st.integers(1, 3))):
+            a, b = data.draw(st.sampled_from(runs))
+            blob[data.draw(st.integers(a, b - 1))] = data.draw(st.integers(0, 255))
+        blob = bytes(blob)
+    else:
+        blob = data.draw(mutations(project_bytes))
+        if data.draw(st.booleans()):  # keep the length: corrupt pages in place, the harder case for SQLite
+            blob = (blob + project_bytes[len(blob) :])[: len(project_bytes)]
     p = tmp_path_factory.mktemp("r") / "fuzz.falloff"
     p.write_bytes(blob)
     try:
