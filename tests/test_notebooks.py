@@ -115,13 +115,18 @@ def test_notebook_runs_top_to_bottom(path, tmp_path):
     assert path.read_bytes() == before, "the repository's notebook must not be rewritten"
 
 
-def _clean_widget_outputs(nb) -> None:
-    """Widget outputs: keep the view, replace the long text repr with a short note for viewers."""
+def _drop_widget_outputs(nb) -> None:
+    """Drop widget views from the saved outputs.
+
+    A saved view without its live model shows "Error displaying widget: model not found" in
+    JupyterLab until the cell is run again, and nothing at all on a repository viewer; the
+    notebooks show a screenshot of the editor instead.
+    """
     for cell in nb.cells:
-        for out in cell.get("outputs", []):
-            data = out.get("data", {})
-            if "application/vnd.jupyter.widget-view+json" in data:
-                data["text/plain"] = "(an interactive widget: run the notebook in JupyterLab to use it)"
+        if "outputs" in cell:
+            cell.outputs = [
+                out for out in cell.outputs if "application/vnd.jupyter.widget-view+json" not in out.get("data", {})
+            ]
 
 
 def main(argv: list[str]) -> int:
@@ -136,7 +141,7 @@ def main(argv: list[str]) -> int:
             continue
         with tempfile.TemporaryDirectory() as tmp:
             nb = execute(path, Path(tmp))
-        _clean_widget_outputs(nb)
+        _drop_widget_outputs(nb)
         nb.metadata.pop("widgets", None)
         nbformat.write(nb, str(path))
         print(f"wrote {path.relative_to(ROOT)}")
