@@ -177,6 +177,7 @@ os.kill(os.getpid(), 9)  # the kernel dies mid-stroke: no atexit, no flush
 """
 
 
+@pytest.mark.slow
 def test_a_killed_kernel_loses_at_most_the_last_max_delay_seconds(tmp_path):
     path, log = tmp_path / "k.falloff", tmp_path / "edits.log"
     env = dict(os.environ, PYTHONPATH=str(REPO))

@@ -142,6 +142,7 @@ print(json.dumps(report))
 )
 
 
+@pytest.mark.slow
 def test_writer_killed_at_random_moments_never_loses_the_project(tmp_path):
     path = tmp_path / "face.falloff"
     rep = _run(KILL_DRIVER, str(path), str(KILLS), "7")
@@ -199,6 +200,7 @@ print(json.dumps({"reads": reads, "writers_seen": sorted(seen), "bad": bad, "cod
 )
 
 
+@pytest.mark.slow
 def test_two_writers_and_a_reader_on_one_file(tmp_path):
     path = tmp_path / "shared.falloff"
     rep = _run(CONCURRENT_DRIVER, str(path), "12")
@@ -219,6 +221,7 @@ with store._file_lock(sys.argv[1], 5.0):
 """
 
 
+@pytest.mark.slow
 def test_a_writer_that_cannot_get_the_lock_gets_a_clear_error(tmp_path):
     path = tmp_path / "busy.falloff"
     rig = _rig()
