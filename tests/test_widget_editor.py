@@ -180,12 +180,16 @@ def test_deformed_mode_follows_the_control(editor):
     p = np.asarray(ed.viewport.position_attr.array)
     np.testing.assert_allclose(p, ed.rig.deform(), atol=1e-6)
     assert p[220, 2] == pytest.approx(0.2, abs=1e-6)
+    pivot = ed.rig["d"].control.pivot
+    assert ed.viewport.control_marker.visible
+    np.testing.assert_allclose(ed.viewport.control_marker.position, pivot + [0, 0, 0.2], atol=1e-9)
     ed.pose_sliders[2].value = 0.3
     ed._commit_txn()
     assert ed.rig.history[-1] == "move d" and ed.rig.history.count("move d") == 1  # one drag, one step
     ed.set_display("regions")
     ed.wait()
     np.testing.assert_allclose(np.asarray(ed.viewport.position_attr.array), ed.mesh.vertices, atol=1e-6)
+    assert not ed.viewport.control_marker.visible
 
 
 def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):

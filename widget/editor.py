@@ -77,6 +77,38 @@ before and after the warp curve.
 """
 
 
+class _OpeningBar:
+    """A progress bar shown in the notebook while a mesh file is read (before the editor exists)."""
+
+    def __init__(self, label: str) -> None:
+        self.bar = None
+        try:
+            from IPython import get_ipython
+            from IPython.display import display
+
+            if get_ipython() is not None and hasattr(get_ipython(), "kernel"):
+                self.bar = W.FloatProgress(
+                    value=0.1,
+                    min=0.0,
+                    max=1.0,
+                    description=label,
+                    bar_style="info",
+                    style={"description_width": "initial"},
+                    layout=W.Layout(width="420px"),
+                )
+                display(self.bar)
+        except Exception:  # noqa: BLE001 - no notebook: no bar
+            self.bar = None
+
+    def step(self, value: float) -> None:
+        if self.bar is not None:
+            self.bar.value = value
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
 def _as_rig(model: Any) -> Rig:
     if isinstance(model, Rig):
         return model
@@ -84,7 +116,13 @@ def _as_rig(model: Any) -> Rig:
     if isinstance(model, Mesh):
         return Rig(model, blend="anchor")
     if isinstance(model, str | os.PathLike):
-        return Rig(Mesh.load(model), blend="anchor")
+        bar = _OpeningBar(f"Opening {os.path.basename(os.fspath(model))}")
+        try:
+            mesh = Mesh.load(model)
+            bar.step(0.8)
+            return Rig(mesh, blend="anchor")
+        finally:
+            bar.close()
     if hasattr(model, "vertices") and hasattr(model, "faces"):
         return Rig(Mesh.from_trimesh(model), blend="anchor")
     raise TypeError(f"WeightEditor needs a Rig, a Mesh or a mesh file path, got {type(model).__name__}")
@@ -859,6 +897,7 @@ class WeightEditor(W.VBox):
                 self._progress(0.3 + 0.7 * (i + 1) / k)
         rgb, positions = self.colors_for(self.display)
         vp = self.viewport
+        self._show_control_marker(positions is not None)
         if positions is not None:
             normals = Mesh(positions, self.mesh.faces).vertex_normals
             with vp.geometry.hold_sync():
@@ -879,6 +918,16 @@ class WeightEditor(W.VBox):
         self.last_error = None
         self._progress(None)
         self._update_status()
+
+    def _show_control_marker(self, on: bool) -> None:
+        """In the deformed display, mark where the active deformer's control (its pivot) is now."""
+        d = self.rig[self.active] if on and self.active in self.rig else None
+        ctl = getattr(d, "control", None)
+        if ctl is None:
+            self.viewport.show_control(None)
+            return
+        pos = np.asarray(ctl.deform(np.asarray(ctl.position, dtype=np.float64)[None]), dtype=np.float64)[0]
+        self.viewport.show_control(pos)
 
     def colors_for(self, display: str) -> tuple[np.ndarray, np.ndarray | None]:
         """Vertex colors (and deformed positions for "deformed") of a display mode, from the Rig."""

@@ -107,6 +107,13 @@ class Viewport:
             visible=False,
         )
 
+        # the active deformer's control in the deformed display (drawn on top of the mesh)
+        self.control_marker = p3.Mesh(
+            geometry=p3.OctahedronGeometry(radius=1.0),
+            material=p3.MeshBasicMaterial(color="#d62728", depthTest=False, transparent=True, opacity=0.85),
+            visible=False,
+            name="control",
+        )
         scale = float(mesh.scale) if mesh.scale > 0 else 1.0
         self.scale = scale
         self.center = np.asarray(mesh.vertices.min(axis=0) + mesh.vertices.max(axis=0), dtype=np.float64) / 2
@@ -142,6 +149,7 @@ class Viewport:
                 self.surface,
                 self.wireframe,
                 self.marker,
+                self.control_marker,
                 self.camera,
                 p3.AmbientLight(color="#ffffff", intensity=0.45),
                 p3.DirectionalLight(color="#ffffff", intensity=0.25, position=[-1.0, 0.5, -1.0]),
@@ -244,6 +252,17 @@ class Viewport:
             self.marker.position = [float(c) for c in center]
             self.marker.scale = [float(size)] * 3
             self.marker.visible = True
+
+    def show_control(self, position: Any | None) -> None:
+        """Mark a control's current position (None hides the mark)."""
+        if position is None:
+            if self.control_marker.visible:
+                self.control_marker.visible = False
+            return
+        with self.control_marker.hold_sync():
+            self.control_marker.position = [float(c) for c in position]
+            self.control_marker.scale = [self.scale * 0.012] * 3
+            self.control_marker.visible = True
 
     def set_wireframe(self, on: bool) -> None:
         self.wireframe.visible = bool(on)
