@@ -261,7 +261,10 @@ def test_deformed_display_moves_the_mesh(lab_page):
     handle = p.page.locator(".falloff-editor .widget-slider", has_text="Move Y").locator(".noUi-handle").first
     handle.scroll_into_view_if_needed()
     hb = handle.bounding_box()
-    p.drag((hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2), (hb["x"] + 60, hb["y"] + hb["height"] / 2))
+    p.drag(
+        (hb["x"] + hb["width"] / 2, hb["y"] + hb["height"] / 2),
+        (hb["x"] + hb["width"] / 2 + 25, hb["y"] + hb["height"] / 2),
+    )
     settle(p)
     moved = p.value(
         "[float(_np.abs(editor.viewport.position_attr.array - editor.mesh.vertices).max()),"
