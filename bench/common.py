@@ -21,7 +21,6 @@ SPHERES = {4: 2562, 5: 10242, 6: 40962, 7: 163842, 8: 655362}
 def sphere(level: int):
     """A unit icosphere as a falloff Mesh."""
     import trimesh
-
     from falloff.engine import Mesh
 
     s = trimesh.creation.icosphere(subdivisions=level)
