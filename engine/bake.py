@@ -881,9 +881,15 @@ def _run_processes(
     workers: int | None,
     on_start: Callable[[str], Any] | None,
     record: Callable[[int, BakeResult], None],
-    retries: int = 1,
 ) -> None:
-    """Local worker processes; items of a pool that broke (a worker died) are retried once in a new pool."""
+    """Local worker processes, robust to a worker that dies (a crash, an out-of-memory kill).
+
+    A dead worker breaks its whole pool, and every unfinished item with it; nothing says which
+    item killed it. So the unfinished items go to a new pool once more (a one-off crash costs
+    nothing); if that pool breaks too, the rest run one at a time in a single-worker pool, where
+    the item that was running when the worker died is known: it alone is reported failed, and
+    the others go on.
+    """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
@@ -892,27 +898,30 @@ def _run_processes(
     # spawn: a clean interpreter per worker (forking a process that holds numba/open3d threads can hang)
     ctx = multiprocessing.get_context("spawn")
     todo = list(range(len(items)))
-    attempts = dict.fromkeys(todo, 0)
+    breaks = 0
     while todo:
+        alone = breaks >= 2
         broken: list[int] = []
-        pool = ProcessPoolExecutor(max_workers=min(n, len(todo)), mp_context=ctx)
+        pool = ProcessPoolExecutor(max_workers=1 if alone else min(n, len(todo)), mp_context=ctx)
         try:
             futures = {pool.submit(bake_item, items[i].to_dict(), on_start): i for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]
                 try:
                     record(i, BakeResult.from_dict(fut.result()))
-                except BrokenProcessPool as exc:
-                    attempts[i] += 1
-                    if attempts[i] > retries:
-                        died = FalloffError(f"the worker process died twice on this item ({exc})")
-                        record(i, _failed(items[i], died, time.perf_counter()))
-                    else:
-                        broken.append(i)
+                except BrokenProcessPool:
+                    broken.append(i)
         except BaseException:  # Ctrl-C: drop what has not started instead of waiting for it
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown()
+        broken.sort()
+        if broken:
+            breaks += 1
+            if alone:  # one worker runs the items in order: the first unfinished one was running
+                culprit = broken.pop(0)
+                died = FalloffError("the worker process died while baking this item (a crash, or out of memory)")
+                record(culprit, _failed(items[culprit], died, time.perf_counter()))
         todo = broken
 
 

@@ -21,6 +21,12 @@ def die_once(marker: str, victim: str, project: str) -> None:
         os._exit(1)
 
 
+def die_always(victim: str, project: str) -> None:
+    """Kill this worker process every time ``victim`` starts (an item that crashes its process)."""
+    if _is(project, victim):
+        os._exit(1)
+
+
 def interrupt_at(victim: str, project: str) -> None:
     """Stop a serial bake when ``victim`` starts, as Ctrl-C would."""
     if _is(project, victim):

@@ -263,6 +263,16 @@ def test_local_processes_match_serial_and_survive_a_dead_worker(projects, serial
     _no_temp_files(tmp_path / "out")
 
 
+def test_an_item_that_crashes_its_worker_fails_alone(projects, serial, tmp_path):
+    hook = functools.partial(bake_hooks.die_always, "bravo")
+    names = ("alpha", "bravo", "charlie")
+    res = bake([str(projects[n]) for n in names], tmp_path, "gltf,npz", workers=2, on_start=hook)
+    assert [r.status for r in res] == ["baked", "failed", "baked"]
+    assert "worker process died while baking this item" in res[1].error
+    _same_as_serial(tmp_path, serial, names=("alpha", "charlie"))
+    assert not list(tmp_path.glob("bravo.*"))
+
+
 def test_planning_and_formats(tmp_path):
     assert parse_formats("gltf, NPZ,maya,usd,glb") == ("gltf", "npz", "maya", "usd")
     with pytest.raises(FalloffError, match="unknown bake format 'fbx'"):
