@@ -193,3 +193,27 @@ def test_a_killed_kernel_loses_at_most_the_last_max_delay_seconds(tmp_path):
     assert kept == list(range(1, len(kept) + 1))  # a prefix of the edits, in order
     # Only edits from the last max_delay (0.5 s) plus one save's time may be missing.
     assert all(end - t <= 1.0 for _, t in lost), lost
+
+
+def test_editor_autosave_wires_rig_changes_to_the_project_file(tmp_path):
+    """WeightEditor(autosave=path): an edit made through the editor's rig lands in the file."""
+    import time
+
+    from falloff.engine import Mesh, Rig
+    from falloff.widget import WeightEditor
+
+    path = tmp_path / "auto.falloff"
+    editor = WeightEditor(Mesh.example("spot"), autosave=path, autosave_delay=0.05, autosave_max_delay=0.2)
+    try:
+        name = editor.rig.names[0]
+        editor.rig.set_regions(name, focal=[0, 1, 2], falloff=list(range(3, 60)))
+        deadline = time.time() + 20
+        auto = editor.autosave
+        while time.time() < deadline and not (path.exists() and auto.saves > 0 and not auto.dirty):
+            time.sleep(0.05)
+        back = Rig.open(path)
+        assert back[name].focal.tolist() == [0, 1, 2]
+        assert back[name].falloff.tolist() == list(range(3, 60))
+    finally:
+        editor.close()
+    assert editor.autosave.closed

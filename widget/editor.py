@@ -22,6 +22,7 @@ from falloff.engine import selection as S
 
 from . import colors as C
 from . import tools
+from .autosave import Autosave
 from .curve import WarpCurveEditor
 from .panel import DeformerPanel
 from .scheduler import Coalescer
@@ -137,6 +138,11 @@ class WeightEditor(W.VBox):
         What to edit. A Mesh or a path gets a new Rig (blend "anchor") with one deformer.
     width, height : int
         Viewport size in pixels.
+    autosave : path, optional
+        Save the project there shortly after every change (atomic, locked; see
+        :class:`falloff.widget.autosave.Autosave`), so a crashed kernel loses at most a few seconds.
+    autosave_delay, autosave_max_delay : float
+        Seconds of quiet before an autosave, and the longest a change stays unsaved.
 
     Attributes
     ----------
@@ -152,7 +158,16 @@ class WeightEditor(W.VBox):
     >>> editor.rig.weights()        # (n_vertices, n_deformers)
     """
 
-    def __init__(self, model: Any, *, width: int = 640, height: int = 500) -> None:
+    def __init__(
+        self,
+        model: Any,
+        *,
+        width: int = 640,
+        height: int = 500,
+        autosave: str | os.PathLike[str] | None = None,
+        autosave_delay: float = 2.0,
+        autosave_max_delay: float = 10.0,
+    ) -> None:
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
             fresh = not (self.rig.can_undo or self.rig.can_redo)
@@ -194,6 +209,18 @@ class WeightEditor(W.VBox):
         super().__init__(children=self._children, layout=W.Layout(width="100%"))
         self.add_class("falloff-editor")
         self._unsubscribe = self.rig.observe(self._on_rig_change)
+        self.autosave: Autosave | None = None
+        if autosave is not None:
+            # Opt-in: a crashed kernel loses at most the last few seconds of painting.
+            self.autosave = Autosave(
+                self.rig,
+                autosave,
+                delay=autosave_delay,
+                max_delay=autosave_max_delay,
+                lock=self.lock,
+                on_error=self._show_error,
+                on_save=lambda path: self._update_status(note=f"autosaved {time.strftime('%H:%M:%S')}"),
+            )
         self._sync_from_rig()
         self.request_recompute(first=True)
 
@@ -627,6 +654,8 @@ class WeightEditor(W.VBox):
             return super().close()
         self._commit_txn()
         self._unsubscribe()
+        if self.autosave is not None:
+            self.autosave.close()
         self.worker.close()
         super().close()
 
