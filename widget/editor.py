@@ -327,13 +327,15 @@ class WeightEditor(W.VBox):
             ("Rotate Y", 180, 1),
             ("Rotate Z", 180, 1),
         ):
+            # fixed decimals: ".3g" showed the slider's float snapping as "-1.11e-16" at rest
+            decimals = max(0, 3 - int(np.floor(np.log10(lim))))
             s = W.FloatSlider(
                 value=0.0,
                 min=-lim,
                 max=lim,
                 step=step,
                 description=label,
-                readout_format=".3g",
+                readout_format=f".{decimals}f",
                 continuous_update=True,
                 style={"description_width": "60px"},
                 layout=W.Layout(width="300px"),
