@@ -311,7 +311,7 @@ def test_progress_line_counts_done_failed_remaining():
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # in the test extra: never skipped
     with (
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
@@ -365,8 +365,8 @@ def test_dask_worker_killed_mid_batch(projects, serial, cluster, tmp_path):
 
 
 def test_usd_output_is_a_valid_skinned_stage(projects, tmp_path):
-    """Checked by Pixar's USD when it is installed (``pip install usd-core``); skipped otherwise."""
-    pytest.importorskip("pxr")
+    """Checked by Pixar's USD (usd-core, in the test extra: never skipped)."""
+    import pxr  # noqa: F401
     from pxr import Usd, UsdGeom, UsdSkel
 
     (r,) = bake([projects["charlie"]], tmp_path, "usd", mode="serial")

@@ -86,7 +86,7 @@ def test_target_mesh_option(library, tmp_path, capsys):
 
 
 def test_scheduler_option_and_setting(library, tmp_path, capsys, monkeypatch):
-    distributed = pytest.importorskip("distributed")
+    import distributed  # in the test extra: never skipped
     with distributed.LocalCluster(
         n_workers=1, processes=False, protocol="tcp", host="127.0.0.1", dashboard_address=None
     ) as c:
