@@ -876,6 +876,21 @@ def bake(
     return [results[i] for i in range(len(items))] + extra
 
 
+# What a worker needs, imported once in the fork server rather than in every worker.
+_PRELOAD = ["falloff.engine.bake", "falloff.engine.rig", "falloff.engine.store", "falloff.engine.export"]
+
+
+def _mp_context(multiprocessing: Any) -> Any:
+    """The fork server where there is one (workers are forked from a clean process that has
+    imported the engine once), else spawn. Never plain fork: forking this process, which may
+    hold the fronts' threads or open3d's, can hang the child."""
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        ctx.set_forkserver_preload(_PRELOAD)
+        return ctx
+    return multiprocessing.get_context("spawn")  # pragma: no cover - Windows
+
+
 def _run_processes(
     items: list[BakeItem],
     workers: int | None,
@@ -895,8 +910,7 @@ def _run_processes(
     from concurrent.futures.process import BrokenProcessPool
 
     n = max(1, min(workers or os.cpu_count() or 1, len(items)))
-    # spawn: a clean interpreter per worker (forking a process that holds numba/open3d threads can hang)
-    ctx = multiprocessing.get_context("spawn")
+    ctx = _mp_context(multiprocessing)
     todo = list(range(len(items)))
     breaks = 0
     while todo:
