@@ -38,6 +38,14 @@ MAX_COORDINATE = 1e40
 MIN_SIZE = 1e-30
 
 
+def import_open3d() -> Any:
+    """Import open3d on first use (it takes ~1 s), without its Jupyter web-visualizer banner."""
+    os.environ.setdefault("OPEN3D_DISABLE_WEB_VISUALIZER", "true")
+    import open3d
+
+    return open3d
+
+
 class DegenerateFacesWarning(UserWarning):
     """The mesh has zero-area faces; they are kept, and the surface metric uses only their edges."""
 
@@ -213,7 +221,7 @@ class Mesh:
 
     def to_open3d(self) -> Any:
         """An ``open3d.geometry.TriangleMesh`` copy (open3d is imported on first use)."""
-        import open3d as o3d
+        o3d = import_open3d()
 
         m = o3d.geometry.TriangleMesh()
         m.vertices = o3d.utility.Vector3dVector(self._vertices.copy())

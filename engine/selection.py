@@ -239,7 +239,9 @@ def visible(mesh: Mesh, vp: Any, candidates: Any = None, *, tolerance: float = 1
     tolerance : float
         Relative depth slack (fraction of the mesh's bounding-box diagonal).
     """
-    import open3d as o3d  # lazy: ~1 s import
+    from .mesh import import_open3d
+
+    o3d = import_open3d()  # lazy: ~1 s import
 
     cand = np.ones(mesh.n_vertices, dtype=bool) if candidates is None else _mask(mesh, candidates)
     out = np.zeros(mesh.n_vertices, dtype=bool)
@@ -292,7 +294,9 @@ def pick(mesh: Mesh, vp: Any, ndc: Any) -> tuple[int, np.ndarray] | None:
     Casts the ray through ``ndc`` (x, y in [-1, 1]) of the camera with view-projection ``vp``
     against the mesh (open3d ``RaycastingScene``, built once per mesh).
     """
-    import open3d as o3d  # lazy: ~1 s import
+    from .mesh import import_open3d
+
+    o3d = import_open3d()  # lazy: ~1 s import
 
     m = np.asarray(vp, dtype=np.float64).reshape(4, 4)
     inv = np.linalg.inv(m)

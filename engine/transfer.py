@@ -28,7 +28,7 @@ import numpy as np
 
 from .deformer import Deformer
 from .errors import FalloffError, MeshError
-from .mesh import Mesh
+from .mesh import Mesh, import_open3d
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -102,7 +102,7 @@ def closest_points(proxy: Mesh, points: Any, *, tolerance: float | None = DEFAUL
     -------
     Correspondence
     """
-    import open3d as o3d  # ~1 s to import: only when a transfer is asked for
+    o3d = import_open3d()  # lazy: ~1 s import
 
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
