@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
@@ -108,6 +109,11 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
             ("Dask LocalCluster (2 worker processes, started)", {"scheduler": client}),
         )
         times: dict[str, list[float]] = {label: [] for label, _ in ways}
+        cli = (
+            ("`falloff bake -j 1` (a new process: serial)", ["-j", "1"]),
+            ("`falloff bake -j 2` (a new process: 2 local workers)", ["-j", "2"]),
+        )
+        times.update({label: [] for label, _ in cli})
         for _ in range(1 if smoke else REPEAT):  # interleaved, so a burst of load hits every way alike
             for label, kw in ways:
                 out = tmp / f"out{b}-{label.split()[0]}"
@@ -115,6 +121,11 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
                 res = bake(paths, out, FORMATS, force=True, **kw)
                 times[label].append(time.perf_counter() - t)
                 assert all(r.status == "baked" for r in res), [r.error for r in res if r.error]
+            for label, flags in cli:  # what a user waits for: interpreter, imports and pool start included
+                cmd = [sys.executable, "-m", "falloff.engine.cli", "bake", *paths, "--out", str(tmp / f"cli{b}")]
+                t = time.perf_counter()
+                subprocess.run([*cmd, "-f", FORMATS, "--force", "-q", *flags], check=True, capture_output=True)
+                times[label].append(time.perf_counter() - t)
         for label, ts in times.items():
             rows.append([what, label, n, min(ts), float(np.median(ts)), n / min(ts)])
     rows.append(["", f"(LocalCluster start: {start:.1f} s, not counted above)", "", *[float("nan")] * 3])

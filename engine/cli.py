@@ -81,17 +81,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _bake(args: argparse.Namespace) -> int:
-    from .bake import bake, summary_table
+    from .bake import bake, expand_projects, summary_table
     from .errors import FalloffError
 
-    scheduler = args.scheduler
-    if scheduler is None and not args.local:
-        scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    if args.local:
-        scheduler = None
-    mode = "dask" if scheduler else ("serial" if args.workers == 1 else None)
-    if mode is None:
-        mode = "processes"
+    scheduler = None if args.local else (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None)
+    if scheduler:
+        mode = "dask"
+    else:  # one project, or one worker asked for: no pool to start
+        one = args.workers == 1 or len(expand_projects(args.projects)[0]) <= 1
+        mode = "serial" if one else "processes"
     try:
         results = bake(
             args.projects,
