@@ -37,7 +37,10 @@ def exact_from(mesh, seed: int, is_sphere: bool) -> np.ndarray | None:
     import pygeodesic.geodesic as geodesic
 
     solver = geodesic.PyGeodesicAlgorithmExact(mesh.vertices, mesh.faces)
-    exact, _ = solver.geodesicDistances(np.array([seed]), None)
+    # Targets on the seed's own part only: pygeodesic overflows an int32 on unreachable vertices.
+    part = np.flatnonzero(mesh.components == mesh.components[seed]).astype(np.int32)
+    exact = np.full(mesh.n_vertices, np.inf)
+    exact[part], _ = solver.geodesicDistances(np.array([seed], dtype=np.int32), part)
     return exact
 
 
@@ -99,13 +102,14 @@ def run_mesh(mesh, is_sphere: bool, full: bool) -> list[list[object]]:
     else:
         add("potpourri3d heat (robust)", np.nan, np.nan, None)
         add("libigl heat", np.nan, np.nan, None)
-    if n <= 45_000 or (full and n <= 170_000):
+    if n <= 70_000 or (full and n <= 170_000):
         import pygeodesic.geodesic as geodesic
 
         t = time.perf_counter()
         ex = geodesic.PyGeodesicAlgorithmExact(V, F)
         pre = 1000 * (time.perf_counter() - t)
-        q, _ = timed(lambda: ex.geodesicDistances(np.array([seed]), None), repeat=1)
+        part = np.flatnonzero(mesh.components == mesh.components[seed]).astype(np.int32)
+        q, _ = timed(lambda: ex.geodesicDistances(np.array([seed], dtype=np.int32), part), repeat=1)
         add("pygeodesic exact (MMP), point source", pre, q, exact)
     ours = rows[0][2]
     return [[name, pre, query, query / ours if query == query else np.nan, 100 * err] for name, pre, query, err in rows]
