@@ -113,6 +113,8 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
             ("`falloff bake -j 1` (a new process: serial)", ["-j", "1"]),
             ("`falloff bake -j 2` (a new process: 2 local workers)", ["-j", "2"]),
         )
+        if smoke:
+            cli = ()  # tests/test_cli.py runs the command line
         times.update({label: [] for label, _ in cli})
         for _ in range(1 if smoke else REPEAT):  # interleaved, so a burst of load hits every way alike
             for label, kw in ways:
