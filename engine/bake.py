@@ -586,9 +586,9 @@ def bake_item(
     """
     it = item if isinstance(item, BakeItem) else BakeItem.from_dict(item)
     t0 = time.perf_counter()
-    if on_start is not None:
-        on_start(it.project)
     try:
+        if on_start is not None:
+            on_start(it.project)
         stages: dict[str, float] = {}
         saved, key = _open(it)
         stages["open"] = _since(t0)
@@ -925,6 +925,8 @@ def _run_processes(
                     record(i, BakeResult.from_dict(fut.result()))
                 except BrokenProcessPool:
                     broken.append(i)
+                except Exception as exc:  # e.g. a result that could not be sent back
+                    record(i, _failed(items[i], exc, time.perf_counter()))
         except BaseException:  # Ctrl-C: drop what has not started instead of waiting for it
             pool.shutdown(wait=False, cancel_futures=True)
             raise

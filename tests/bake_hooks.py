@@ -27,6 +27,12 @@ def die_always(victim: str, project: str) -> None:
         os._exit(1)
 
 
+def fail_at(victim: str, project: str) -> None:
+    """Raise an ordinary error when ``victim`` starts."""
+    if _is(project, victim):
+        raise RuntimeError(f"injected failure in {victim}")
+
+
 def interrupt_at(victim: str, project: str) -> None:
     """Stop a serial bake when ``victim`` starts, as Ctrl-C would."""
     if _is(project, victim):

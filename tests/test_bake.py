@@ -273,6 +273,15 @@ def test_an_item_that_crashes_its_worker_fails_alone(projects, serial, tmp_path)
     assert not list(tmp_path.glob("bravo.*"))
 
 
+@pytest.mark.parametrize("mode", ["serial", "processes"])
+def test_an_error_anywhere_in_an_item_fails_only_that_item(projects, serial, tmp_path, mode):
+    hook = functools.partial(bake_hooks.fail_at, "charlie")
+    res = bake([str(p) for p in projects.values()], tmp_path, "gltf,npz", mode=mode, workers=2, on_start=hook)
+    assert [r.status for r in res] == ["baked", "baked", "failed", "baked"]
+    assert res[2].error == "RuntimeError: injected failure in charlie"
+    _same_as_serial(tmp_path, serial, names=("alpha", "bravo", "delta"))
+
+
 def test_planning_and_formats(tmp_path):
     assert parse_formats("gltf, NPZ,maya,usd,glb") == ("gltf", "npz", "maya", "usd")
     with pytest.raises(FalloffError, match="unknown bake format 'fbx'"):
