@@ -29,7 +29,10 @@ Where it runs
     task per deformer (plus one to prepare and one to export; deformers share tasks when the
     cluster has fewer workers than deformers), so one huge asset spreads over the cluster. The
     workers read and write the paths they are given, so they need the same file system (a
-    shared volume) as the machine that starts the bake. Dask is imported only in that mode.
+    shared volume) as the machine that starts the bake. A task whose workers keep dying (an item
+    that crashes its process) ends as ``KilledWorker`` after Dask's ``allowed-failures`` and
+    fails alone; a scheduler with ``distributed.scheduler.worker-saturation: 1.0`` keeps tasks
+    queued on that worker from sharing the blame. Dask is imported only in that mode.
 
 >>> from falloff.engine.bake import bake
 >>> results = bake(["assets/*.falloff"], "baked/", formats=("gltf", "npz", "maya"))

@@ -320,8 +320,13 @@ def test_progress_line_counts_done_failed_remaining():
 
 @pytest.fixture(scope="module")
 def cluster():
+    import dask
     import distributed  # in the test extra: never skipped
+
+    # One task per worker thread, none queued behind it: a worker that dies takes only the task it
+    # was running with it (Dask's default queues a few more, which then count that death too).
     with (
+        dask.config.set({"distributed.scheduler.worker-saturation": 1.0}),
         distributed.LocalCluster(
             n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
         ) as c,
@@ -391,3 +396,14 @@ def test_usd_output_is_a_valid_skinned_stage(projects, tmp_path):
     pts = UsdGeom.Mesh(target.GetPrim()).GetPointsAttr().Get()
     assert len(pts) == 441
     assert target.ComputeSkinnedPoints(skel.ComputeSkinningTransforms(Usd.TimeCode.Default()), pts, 0)
+
+
+def test_dask_an_item_that_keeps_killing_workers_fails_alone(projects, serial, cluster, tmp_path):
+    """Dask gives up on a task after its workers died ``allowed-failures`` times (KilledWorker)."""
+    _, client = cluster
+    hook = functools.partial(bake_hooks.die_always, "bravo")
+    res = bake([str(projects[n]) for n in ("bravo", "delta")], tmp_path, "gltf,npz", scheduler=client, on_start=hook)
+    assert res[0].status == "failed" and res[0].error.startswith("KilledWorker:")
+    assert res[1].status in ("baked", "skipped")  # "skipped": its result died with a worker and was rebuilt
+    _same_as_serial(tmp_path, serial, names=("delta",))
+    client.wait_for_workers(2, timeout=60)  # the nannies have brought both workers back
