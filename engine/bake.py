@@ -16,7 +16,8 @@ Resume
     an interrupted item has none (or a stale one) and is redone. ``force=True`` redoes all.
 Atomic outputs
     Every file is written to a temporary file in the output folder and moved into place with
-    ``os.replace``: a reader never sees half a file, and a killed bake leaves the old one.
+    ``os.replace``: a reader never sees half a file, and a killed bake leaves the old one (and a
+    temporary file, which the item's next bake removes once it is an hour old).
 Failures
     An item that fails (unreadable project, broken mesh, an export refusing the data) is
     reported with its error and the batch goes on; :func:`bake` returns every item's result.
@@ -485,8 +486,24 @@ def write_usda(path: str, rig: Rig) -> None:
     _atomic_bytes(path, "\n".join(lines).encode("utf-8"))
 
 
+STALE_TEMP_SECONDS = 3600.0
+
+
+def _remove_stale_temps(item: BakeItem) -> None:
+    """Temporary files of this item's outputs left by a killed bake (older than an hour, so a
+    concurrent bake's file being written is never touched)."""
+    now = time.time()
+    for path in [*(item.output(f) for f in item.formats), item.manifest]:
+        pattern = os.path.join(item.out_dir, glob.escape("." + os.path.basename(path)) + ".*.tmp")
+        for tmp in glob.glob(pattern):
+            with contextlib.suppress(OSError):
+                if now - os.path.getmtime(tmp) > STALE_TEMP_SECONDS:
+                    os.unlink(tmp)
+
+
 def _write_outputs(item: BakeItem, rig: Rig, stages: dict[str, float] | None = None) -> list[str]:
     os.makedirs(item.out_dir, exist_ok=True)
+    _remove_stale_temps(item)
     files = []
     for fmt in item.formats:
         t = time.perf_counter()

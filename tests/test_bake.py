@@ -240,6 +240,19 @@ def test_resume_after_an_interrupt_redoes_nothing_done(projects, tmp_path):
     assert [r.status for r in bake(pats, out, "npz", mode="serial", force=True)] == ["baked"] * 4
 
 
+def test_temp_files_of_a_killed_bake_are_cleared(projects, tmp_path):
+    old = tmp_path / ".delta.npz.k1ll3d.tmp"
+    fresh = tmp_path / ".delta.npz.wr1t1ng.tmp"  # another bake may be writing this one right now
+    other = tmp_path / ".notes.txt.x.tmp"
+    for p in (old, fresh, other):
+        p.write_bytes(b"partial")
+    os.utime(old, (0, 0))
+    os.utime(other, (0, 0))
+    (r,) = bake([projects["delta"]], tmp_path, "npz", mode="serial")
+    assert r.status == "baked"
+    assert not old.exists() and fresh.exists() and other.exists()
+
+
 def test_content_key_follows_what_changes_the_weights(projects):
     rig = Rig.open(projects["charlie"])
     k = content_key(rig, ("npz",))
