@@ -41,8 +41,15 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "bake",
         help="recompute and export the weights of project files",
-        description="Recompute every deformer's weights and blend of each project file and write the exports. "
-        "Reruns skip items whose inputs have not changed.",
+        description="Recompute every deformer's weights and blend of each project file and write the exports "
+        "(NAME.glb, .npz, .xml, .json, .usda and a NAME.bake.json manifest). Reruns skip items whose inputs "
+        "have not changed.",
+        epilog="examples:\n"
+        "  falloff bake assets/*.falloff --out baked/\n"
+        "  falloff bake 'lib/**/*.falloff' --out baked/ --scheduler tcp://10.0.0.5:8786\n"
+        "  falloff bake 'proxy/*.falloff' --out baked/ --target-mesh 'dense/{stem}.ply'\n\n"
+        "exit status: 0 all baked or current, 1 an item failed (see the summary), 2 usage error",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     b.add_argument("projects", nargs="+", metavar="PROJECT", help="project files or globs (quote ** globs)")
     b.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder (created if missing)")
