@@ -1,0 +1,108 @@
+"""USD export of a rig's skinning: a UsdSkel ``.usda`` text file (no ``pxr`` needed to write it).
+
+Layout: ``/Rig`` (SkelRoot) holds ``Skel`` (a Skeleton: ``falloff_root`` and one joint per
+deformer under it, at the deformers' joint positions, as in the glTF skin) and the mesh, bound to
+it with ``primvars:skel:jointIndices`` / ``jointWeights`` (4 influences per vertex, the rest
+weight on the root joint; :func:`falloff.engine.export.skin_influences`). The tests open it with
+Pixar's USD (``usd-core``) and skin it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .rig import Rig
+
+__all__ = ["write_usda"]
+
+
+def _usd_name(name: str, used: set[str]) -> str:
+    s = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "_"
+    if s[0].isdigit():
+        s = "_" + s
+    base, k = s, 1
+    while s in used:
+        k += 1
+        s = f"{base}_{k}"
+    used.add(s)
+    return s
+
+
+def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
+    """A UsdSkel ``.usda``: the rest mesh, a skeleton (root + one joint per deformer) and skinning.
+
+    Joint indices and weights are the same top-4 influences as the glTF skin (rest weight on
+    joint 0, :func:`falloff.engine.export.skin_influences`); joints sit at the deformers'
+    pivots. Written as text (no ``pxr`` needed), atomically.
+    """
+    from .export import ROOT_JOINT, skin_influences
+
+    mesh = rig.mesh
+    w = rig.weights()
+    joints, top = skin_influences(w, 4)
+    used: set[str] = set()
+    root = _usd_name(ROOT_JOINT, used)
+    names = [f"{root}/{_usd_name(n, used)}" for n in rig.names]
+    pivots = rig.joint_positions()  # where the glTF export puts the joints
+    mname = _usd_name(mesh.name or "mesh", {"Skel"})
+
+    def arr(a: np.ndarray, fmt: str, group: int = 1) -> str:
+        flat = np.asarray(a).reshape(-1, group)
+        if group == 1:
+            return "[" + ", ".join(fmt % v for v in flat[:, 0]) + "]"
+        return "[" + ", ".join("(" + ", ".join(fmt % v for v in row) + ")" for row in flat) + "]"
+
+    def mat(t: np.ndarray) -> str:
+        x, y, z = (float(c) for c in t)
+        return f"( (1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), ({x!r}, {y!r}, {z!r}, 1) )"
+
+    rest = [mat(np.zeros(3))] + [mat(p) for p in pivots]
+    bind = rest
+    lines = [
+        "#usda 1.0",
+        "(",
+        '    defaultPrim = "Rig"',
+        '    upAxis = "Y"',
+        '    doc = "falloff bake"',
+        ")",
+        "",
+        'def SkelRoot "Rig" (',
+        '    prepend apiSchemas = ["SkelBindingAPI"]',
+        ")",
+        "{",
+        "    rel skel:skeleton = </Rig/Skel>",
+        '    def Skeleton "Skel"',
+        "    {",
+        "        uniform token[] joints = [" + ", ".join(json.dumps(j) for j in [root, *names]) + "]",
+        "        uniform matrix4d[] bindTransforms = [" + ", ".join(bind) + "]",
+        "        uniform matrix4d[] restTransforms = [" + ", ".join(rest) + "]",
+        "    }",
+        f'    def Mesh "{mname}" (',
+        '        prepend apiSchemas = ["SkelBindingAPI"]',
+        "    )",
+        "    {",
+        "        point3f[] points = " + arr(mesh.vertices, "%.9g", 3),
+        "        int[] faceVertexCounts = " + arr(np.full(mesh.n_faces, 3), "%d"),
+        "        int[] faceVertexIndices = " + arr(mesh.faces, "%d"),
+        '        uniform token subdivisionScheme = "none"',
+        "        int[] primvars:skel:jointIndices = " + arr(joints, "%d") + " (",
+        '            interpolation = "vertex"',
+        "            elementSize = 4",
+        "        )",
+        "        float[] primvars:skel:jointWeights = " + arr(top, "%.9g") + " (",
+        '            interpolation = "vertex"',
+        "            elementSize = 4",
+        "        )",
+        "        rel skel:skeleton = </Rig/Skel>",
+        "    }",
+        "}",
+        "",
+    ]
+    from .bake import _atomic_bytes
+
+    _atomic_bytes(os.fspath(path), "\n".join(lines).encode("utf-8"))
