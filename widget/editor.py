@@ -143,6 +143,8 @@ class WeightEditor(W.VBox):
         :class:`falloff.widget.autosave.Autosave`), so a crashed kernel loses at most a few seconds.
     autosave_delay, autosave_max_delay : float
         Seconds of quiet before an autosave, and the longest a change stays unsaved.
+    antialias : bool
+        Smooth edges. Off by default: without a GPU (WebGL on the CPU) it doubles each frame.
 
     Attributes
     ----------
@@ -167,6 +169,7 @@ class WeightEditor(W.VBox):
         autosave: str | os.PathLike[str] | None = None,
         autosave_delay: float = 2.0,
         autosave_max_delay: float = 10.0,
+        antialias: bool = False,
     ) -> None:
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
@@ -202,7 +205,7 @@ class WeightEditor(W.VBox):
         #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
         self.events: collections.deque = collections.deque(maxlen=400)
 
-        self.viewport = Viewport(self.mesh, width=width, height=height)
+        self.viewport = Viewport(self.mesh, width=width, height=height, antialias=antialias)
         self.curve = WarpCurveEditor(on_change=self._on_warp_change)
         self.panel = DeformerPanel(self)
         self._build()

@@ -67,7 +67,7 @@ class Viewport:
         Canvas size in pixels.
     """
 
-    def __init__(self, mesh: Mesh, width: int = 660, height: int = 520) -> None:
+    def __init__(self, mesh: Mesh, width: int = 660, height: int = 520, antialias: bool = False) -> None:
         self.mesh = mesh
         self.width, self.height = int(width), int(height)
         n = mesh.n_vertices
@@ -167,7 +167,9 @@ class Viewport:
             controls=[self.orbit, self.screen_down, self.screen_move, self.screen_up, self.screen_leave],
             width=self.width,
             height=self.height,
-            antialias=True,
+            # Off by default: where WebGL runs on the CPU (no GPU: cloud hubs, CI) multisampling
+            # doubles every frame (ogre, SwiftShader: press -> recoloured frame 287 ms with it, 126 without).
+            antialias=antialias,
         )
         self.renderer.add_class("falloff-viewport")
         self.renderer.layout.width = f"{self.width + 2}px"  # the canvas plus its border, no gutter

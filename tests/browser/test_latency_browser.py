@@ -1,9 +1,12 @@
 """Brush latency on a large mesh (ogre.obj, 62k vertices), measured in the browser, not asserted.
 
 For a few single dabs, the time from the mouse press to the first screenshot whose pixels differ
-is recorded (screenshot polling, so the figure includes up to one screenshot's duration), next to
-the kernel-side times from the editor's event log (press received -> recolor sent). The numbers
-are printed and written to test-artifacts/browser/latency-ogre.json.
+is recorded (screenshot polling, so the figure includes up to one screenshot's duration); then
+more dabs are timed inside the page from wrapped WebGL calls (press -> colours uploaded -> the
+next frame after the draw), next to the kernel-side times from the editor's event log (press
+received -> recolor sent). The numbers are printed and written to
+test-artifacts/browser/latency-ogre.json. What the canvas shows is asserted (it changed, ogre is
+drawn); no time is.
 """
 
 from __future__ import annotations
@@ -21,6 +24,50 @@ from .test_editor_browser import HELPERS, settle, visible_points
 pytestmark = pytest.mark.browser
 
 NOTEBOOK = "editor_ogre.ipynb"
+
+# In-page timing without screenshots: WebGL calls are wrapped to time-stamp the press, the first
+# large buffer upload after it (the new colours) and the first animation frame after the next
+# draw call (the recoloured canvas is on screen). Screenshot polling slows SwiftShader down and
+# has a resolution of one screenshot (~130-160 ms here); this has the resolution of a frame.
+HOOK_JS = """(big) => {
+  if (window.__falloffLatency) return;
+  const rec = {down: [], upload: [], draw: [], frame: []};
+  const size = (d) => (d && d.byteLength) || 0;
+  let pending = false;
+  const onDraw = () => {
+    rec.draw.push(performance.now());
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => { pending = false; rec.frame.push(performance.now()); });
+  };
+  for (const C of [window.WebGLRenderingContext, window.WebGL2RenderingContext]) {
+    if (!C) continue;
+    const P = C.prototype, bd = P.bufferData, bsd = P.bufferSubData, de = P.drawElements, da = P.drawArrays;
+    const mark = (d) => { if (size(d) >= big) rec.upload.push(performance.now()); };
+    P.bufferData = function (t, d) { mark(d); return bd.apply(this, arguments); };
+    P.bufferSubData = function (t, o, d) { mark(d); return bsd.apply(this, arguments); };
+    P.drawElements = function () { onDraw(); return de.apply(this, arguments); };
+    P.drawArrays = function () { onDraw(); return da.apply(this, arguments); };
+  }
+  document.addEventListener("mousedown", () => rec.down.push(performance.now()), true);
+  rec.take = () => { const out = JSON.parse(JSON.stringify({down: rec.down, upload: rec.upload, frame: rec.frame}));
+                     rec.down = []; rec.upload = []; rec.draw = []; rec.frame = []; return out; };
+  window.__falloffLatency = rec;
+}"""
+
+
+def _frame_latency(rec: dict) -> dict | None:
+    """Press -> colours uploaded -> frame on screen, from one take() of the in-page record."""
+    if not rec["down"]:
+        return None
+    t0 = rec["down"][0]
+    up = [t for t in rec["upload"] if t >= t0]
+    if not up:
+        return None
+    fr = [t for t in rec["frame"] if t >= up[0]]
+    if not fr:
+        return None
+    return {"press_to_upload_ms": up[0] - t0, "press_to_frame_ms": fr[0] - t0}
 
 
 def test_brush_latency_on_ogre(lab, browser, artifacts):
@@ -64,6 +111,24 @@ def test_brush_latency_on_ogre(lab, browser, artifacts):
             if downs and draws:
                 kernel_ms.append((draws[0] - downs[-1]) * 1000)
         assert browser_ms, "no dab ever changed the canvas"
+        # the same dabs timed inside the page (no screenshots while they run)
+        n_vertices = p.value("editor.mesh.n_vertices")
+        p.page.evaluate(HOOK_JS, n_vertices * 3)  # a colour buffer holds >= 3 bytes per vertex
+        frame_ms, upload_ms = [], []
+        _, px2 = visible_points(p, [(0.0, 0.2), (-0.08, 0.0), (0.08, -0.3), (0.0, -0.1), (-0.05, 0.45)])
+        for xy in px2:
+            ((x, y),) = p.to_page([xy])
+            p.page.mouse.move(x, y)
+            p.page.wait_for_timeout(400)
+            p.page.evaluate("window.__falloffLatency.take()")  # forget the hover redraws
+            p.page.mouse.down()
+            p.page.wait_for_timeout(2500)
+            p.page.mouse.up()
+            settle(p)
+            lat = _frame_latency(p.page.evaluate("window.__falloffLatency.take()"))
+            if lat is not None:
+                frame_ms.append(lat["press_to_frame_ms"])
+                upload_ms.append(lat["press_to_upload_ms"])
         # the parts: one screenshot, and a recolor started in the kernel until the canvas shows it
         shots = []
         for _ in range(3):
@@ -89,11 +154,16 @@ def test_brush_latency_on_ogre(lab, browser, artifacts):
             "open_and_first_draw_s": round(opened_s, 2),
             "press_to_changed_canvas_ms": [round(v) for v in browser_ms],
             "press_to_changed_canvas_ms_median": round(float(np.median(browser_ms))),
+            "in_page_press_to_colours_uploaded_ms": [round(v) for v in upload_ms],
+            "in_page_press_to_frame_on_screen_ms": [round(v) for v in frame_ms],
+            "in_page_press_to_frame_on_screen_ms_median": round(float(np.median(frame_ms))) if frame_ms else None,
             "kernel_press_to_recolor_sent_ms": [round(v, 1) for v in kernel_ms],
             "last_recompute_ms": p.value("editor.last_recompute_ms"),
             "one_screenshot_ms": [round(v) for v in shots],
             "kernel_recolor_to_changed_canvas_ms": [round(v) for v in draw_ms],
-            "note": "browser figure is screenshot polling: includes up to one screenshot (~50-150 ms)",
+            "note": "press_to_changed_canvas is screenshot polling (includes up to one screenshot, ~130-160 ms, "
+            "and the polling slows SwiftShader); in_page_* are timed inside the page from WebGL calls: "
+            "press -> new colours uploaded -> the next animation frame after the draw",
         }
         (artifacts / "latency-ogre.json").write_text(json.dumps(report, indent=2))
         print("\nbrush latency on ogre:", json.dumps(report, indent=2))
