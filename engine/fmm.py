@@ -84,6 +84,33 @@ def _tri_update(a, c, L2, dp, dq, rp, rq):
     return d, _INF
 
 
+@njit(cache=True, inline="always")
+def _touch(touched, n_touched, state, u):
+    """Make ``u`` a trial vertex, listing it in ``touched`` (grown as needed) the first time."""
+    if state[u] == 0:
+        state[u] = 1
+        if n_touched == len(touched):
+            touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
+        touched[n_touched] = u
+        n_touched += 1
+    return touched, n_touched
+
+
+@njit(cache=True)
+def _settled(touched, n_touched, state, dist):
+    """The settled vertices among ``touched``; trial ones (beyond an early stop) are reset."""
+    out = 0
+    for i in range(n_touched):
+        v = touched[i]
+        if state[v] == 2:
+            touched[out] = v
+            out += 1
+        else:
+            dist[v] = _INF
+            state[v] = 0
+    return touched[:out]
+
+
 @njit(cache=True, nogil=True)
 def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
     """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
@@ -102,12 +129,7 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
         v = sources[s]
         d = source_d[s]
         if d < dist[v]:
-            if state[v] == 0:
-                if n_touched == len(touched):
-                    touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
-                touched[n_touched] = v
-                n_touched += 1
-                state[v] = 1
+            touched, n_touched = _touch(touched, n_touched, state, v)
             dist[v] = d
             rad[v] = d  # a source is a point (its start distance is its radius)
             heapq.heappush(heap, (d, v))
@@ -162,26 +184,12 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
                         cand = t
                         crad = tr
                 if cand < dist[u]:
-                    if state[u] == 0:
-                        state[u] = 1
-                        if n_touched == len(touched):
-                            touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
-                        touched[n_touched] = u
-                        n_touched += 1
+                    touched, n_touched = _touch(touched, n_touched, state, u)
                     dist[u] = cand
                     rad[u] = crad
                     heapq.heappush(heap, (cand, u))
     # Trial vertices never settled are beyond the stop: they are not part of the answer.
-    out = 0
-    for i in range(n_touched):
-        v = touched[i]
-        if state[v] == 2:
-            touched[out] = v
-            out += 1
-        else:
-            dist[v] = _INF
-            state[v] = 0
-    return touched[:out], n
+    return _settled(touched, n_touched, state, dist), n
 
 
 class _Workspace:
@@ -335,12 +343,7 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
         v = sources[s]
         d = source_d[s]
         if d < dist[v]:
-            if state[v] == 0:
-                if n_touched == len(touched):
-                    touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
-                touched[n_touched] = v
-                n_touched += 1
-                state[v] = 1
+            touched, n_touched = _touch(touched, n_touched, state, v)
             dist[v] = d
             heapq.heappush(heap, (d, v))
     remaining = n_targets
@@ -361,24 +364,10 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
                 continue
             cand = d + weights[j]
             if cand < dist[u]:
-                if state[u] == 0:
-                    state[u] = 1
-                    if n_touched == len(touched):
-                        touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
-                    touched[n_touched] = u
-                    n_touched += 1
+                touched, n_touched = _touch(touched, n_touched, state, u)
                 dist[u] = cand
                 heapq.heappush(heap, (cand, u))
-    out = 0
-    for i in range(n_touched):
-        v = touched[i]
-        if state[v] == 2:
-            touched[out] = v
-            out += 1
-        else:
-            dist[v] = _INF
-            state[v] = 0
-    return touched[:out], n
+    return _settled(touched, n_touched, state, dist), n
 
 
 class EdgeMarcher(Marcher):
