@@ -30,7 +30,7 @@ node-tools:
 	@[ -d tests/.node/node_modules/gltf-validator ] || sh tests/setup_gltf_validator.sh
 
 lab: setup
-	$(VENV)/bin/jupyter lab $(ROOT_FLAG) notebooks/01-quickstart.ipynb
+	$(VENV)/bin/jupyter lab $(ROOT_FLAG) --ServerApp.root_dir="$(CURDIR)" --LabApp.default_url=/lab/tree/notebooks/01-quickstart.ipynb
 
 demo: setup
 	$(PY) -m falloff.engine.demo
