@@ -431,15 +431,7 @@ def _write_outputs(item: BakeItem, rig: Rig, stages: dict[str, float] | None = N
         elif fmt == "json":
             rig.export_json(path)
         else:
-            from . import export
-
-            writer = getattr(export, "write_usd", None)
-            if writer is not None and hasattr(rig, "export_usd"):  # the rig issue's own USD, when it lands
-                rig.export_usd(path)
-            else:
-                from .usd import write_usda
-
-                write_usda(path, rig)
+            rig.export_usd(path)
         files.append(path)
         if stages is not None:
             stages[fmt] = _since(t)

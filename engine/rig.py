@@ -1061,6 +1061,13 @@ class Rig:
         """Write Maya deformerWeights XML (see :func:`falloff.engine.export.write_maya`)."""
         self.export_weights(path, "maya", **kwargs)
 
+    def export_usd(self, path: str | os.PathLike[str]) -> None:
+        """Write a UsdSkel ``.usda``: the mesh, one joint per deformer, jointIndices/jointWeights
+        primvars (see :func:`falloff.engine.usd.write_usda`; no USD library needed to write it)."""
+        from .usd import write_usda
+
+        write_usda(path, self)
+
     def import_weights(
         self, path: str | os.PathLike[str], format: str | None = None, *, create: bool = False
     ) -> list[str]:
