@@ -145,6 +145,9 @@ class WeightEditor(W.VBox):
         Seconds of quiet before an autosave, and the longest a change stays unsaved.
     antialias : bool
         Smooth edges. Off by default: without a GPU (WebGL on the CPU) it doubles each frame.
+    view : (3,) direction
+        Where the camera looks from (towards the mesh's centre) at the start and on Reset view;
+        default +Z. For the shipped cow, whose head points to -Z: ``view=(0.6, 0.3, -0.75)``.
 
     Attributes
     ----------
@@ -170,6 +173,7 @@ class WeightEditor(W.VBox):
         autosave_delay: float = 2.0,
         autosave_max_delay: float = 10.0,
         antialias: bool = False,
+        view: Any = (0.0, 0.0, 1.0),
     ) -> None:
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
@@ -205,7 +209,7 @@ class WeightEditor(W.VBox):
         #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
         self.events: collections.deque = collections.deque(maxlen=400)
 
-        self.viewport = Viewport(self.mesh, width=width, height=height, antialias=antialias)
+        self.viewport = Viewport(self.mesh, width=width, height=height, antialias=antialias, view=view)
         self.curve = WarpCurveEditor(on_change=self._on_warp_change)
         self.panel = DeformerPanel(self)
         self._build()

@@ -67,8 +67,19 @@ class Viewport:
         Canvas size in pixels.
     """
 
-    def __init__(self, mesh: Mesh, width: int = 660, height: int = 520, antialias: bool = False) -> None:
+    def __init__(
+        self,
+        mesh: Mesh,
+        width: int = 660,
+        height: int = 520,
+        antialias: bool = False,
+        view: Any = (0.0, 0.0, 1.0),
+    ) -> None:
         self.mesh = mesh
+        v = np.asarray(view, dtype=np.float64).reshape(3)
+        if not np.isfinite(v).all() or np.linalg.norm(v) == 0:
+            raise ValueError("view must be a non-zero direction (x, y, z) from the mesh towards the camera")
+        self.view = v / np.linalg.norm(v)
         self.width, self.height = int(width), int(height)
         n = mesh.n_vertices
         self.position_attr = p3.BufferAttribute(array=np.asarray(mesh.vertices, dtype=np.float32))
@@ -178,17 +189,26 @@ class Viewport:
 
     # ------------------------------------------------------------------ camera
     def reset_view(self) -> None:
-        """Frame the whole mesh, looking down -Z with +Y up."""
+        """Frame the whole mesh, seen from the ``view`` direction with +Y up (+Z up seen from above)."""
+        back = self.view
+        up = np.array([0.0, 1.0, 0.0]) if abs(back[1]) < 0.99 else np.array([0.0, 0.0, -1.0])
+        right = np.cross(up, back)
+        right /= np.linalg.norm(right)
+        up = np.cross(back, right)
         lo, hi = self.mesh.vertices.min(axis=0), self.mesh.vertices.max(axis=0)
-        half = (hi - lo) / 2.0
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        rel = corners - self.center
         t = math.tan(math.radians(self.fov) / 2.0)
         aspect = self.width / self.height
-        dist = max(half[1] / t, half[0] / (t * aspect)) * 1.12 + half[2]
-        eye = self.center + np.array([0.0, 0.0, dist])
+        # the distance at which every bounding-box corner is inside the frustum, with a margin
+        depth = rel @ back
+        need = np.maximum(np.abs(rel @ up) / t, np.abs(rel @ right) / (t * aspect)) * 1.12
+        dist = float(np.max(depth + need))
+        eye = self.center + back * dist
         with self.camera.hold_sync():
             self.camera.position = eye.tolist()
-            self.camera.quaternion = _quat_look(eye, self.center, np.array([0.0, 1.0, 0.0]))
-            self.camera.up = [0.0, 1.0, 0.0]
+            self.camera.quaternion = _quat_look(eye, self.center, up)
+            self.camera.up = up.tolist()
         self.orbit.target = self.center.tolist()
 
     def view_projection(self) -> np.ndarray:
