@@ -4,7 +4,7 @@
 
 Starts JupyterLab on a copy of notebooks/01-quickstart.ipynb in a temporary folder (its own
 Jupyter config, data, runtime and IPython dirs: nothing of the user's is read or written), runs
-every cell in the browser, turns the camera to face the cow with a mouse drag, and screenshots
+every cell in the browser (the quickstart's editor starts in front of the cow), and screenshots
 the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chromium flags).
 """
 
@@ -112,16 +112,6 @@ def main() -> int:
                 page = LabPage(browser, url, f"notebooks/{NOTEBOOK}", Path(tmp), {"width": 1280, "height": 1400})
                 page.open_and_run(timeout=300)
                 page.value("editor.last_error")  # waits until the editor has drawn
-                # the camera starts behind the cow: orbit round to its right-front side, a little from above
-                # (a drag that comes too early is ignored by the page: try again until the camera moved)
-                for _ in range(4):
-                    box = page.canvas_box()
-                    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-                    h = box["height"]
-                    page.drag((cx - 0.18 * h, cy - 0.04 * h), (cx + 0.18 * h, cy + 0.02 * h), steps=20)
-                    page.page.wait_for_timeout(1500)
-                    if page.value("bool(editor.viewport.camera.position[2] < editor.viewport.center[2])"):
-                        break
                 # hover over a visible neck vertex half-way down the falloff: the readout shows its numbers
                 page.run(HOVER)
                 px, py = page.value("_hover_px()")
