@@ -111,16 +111,13 @@ def _settled(touched, n_touched, state, dist):
     return touched[:out]
 
 
-@njit(cache=True, nogil=True)
-def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
-    """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
+@njit(cache=True)
+def _seed(sources, source_d, dist, state):
+    """Start a front: the sources as trial vertices, in a heap of (distance, vertex).
 
-    ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
-    once ``n_targets`` of them are settled (pass 0 to run to ``limit`` or to the end).
+    numba's typed heapq with lazy deletion: faster here than an indexed heap with decrease-key
+    (measured: 43 vs 67 ms for Dijkstra over 164k vertices). Returns (heap, touched, n_touched).
     """
-    n = len(vf_ptr) - 1
-    # numba's typed heapq on (distance, vertex) tuples, with lazy deletion: faster here than an
-    # indexed heap with decrease-key (measured: 43 vs 67 ms for Dijkstra over 164k vertices)
     heap = [(0.0, np.int64(0))]
     heap.pop()
     touched = np.empty(max(64, 2 * len(sources)), dtype=np.int64)
@@ -131,8 +128,21 @@ def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_tar
         if d < dist[v]:
             touched, n_touched = _touch(touched, n_touched, state, v)
             dist[v] = d
-            rad[v] = d  # a source is a point (its start distance is its radius)
             heapq.heappush(heap, (d, v))
+    return heap, touched, n_touched
+
+
+@njit(cache=True, nogil=True)
+def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
+    """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
+
+    ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
+    once ``n_targets`` of them are settled (pass 0 to run to ``limit`` or to the end).
+    """
+    n = len(vf_ptr) - 1
+    heap, touched, n_touched = _seed(sources, source_d, dist, state)
+    for i in range(n_touched):
+        rad[touched[i]] = dist[touched[i]]  # a source is a point (its start distance is its radius)
     # A source at distance 0 that shares a face with another such source lies on a boundary
     # polyline: its front is straight (radius inf). Isolated sources are points.
     for s in range(len(sources)):
@@ -333,19 +343,7 @@ class Marcher:
 def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, n_targets, limit, code, blocked):
     """Multi-source Dijkstra over a CSR graph with the same stop rules and workspace as ``_march``."""
     n = len(indptr) - 1
-    # numba's typed heapq on (distance, vertex) tuples, with lazy deletion: faster here than an
-    # indexed heap with decrease-key (measured: 43 vs 67 ms for Dijkstra over 164k vertices)
-    heap = [(0.0, np.int64(0))]
-    heap.pop()
-    touched = np.empty(max(64, 2 * len(sources)), dtype=np.int64)
-    n_touched = 0
-    for s in range(len(sources)):
-        v = sources[s]
-        d = source_d[s]
-        if d < dist[v]:
-            touched, n_touched = _touch(touched, n_touched, state, v)
-            dist[v] = d
-            heapq.heappush(heap, (d, v))
+    heap, touched, n_touched = _seed(sources, source_d, dist, state)
     remaining = n_targets
     while len(heap) > 0:
         d, v = heapq.heappop(heap)
