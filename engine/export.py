@@ -23,6 +23,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -291,26 +292,31 @@ def write_maya(
     Maya can also match by position. Values are written at full precision.
     """
     w, nm = _check_matrix(weights, names)
-    root = ET.Element("deformerWeight")
-    ET.SubElement(
-        root,
-        "headerInfo",
-        fileName=os.path.abspath(os.fspath(path)).replace(os.sep, "/"),
-        worldMatrix=" ".join(_fmt(v) for v in np.eye(4).reshape(-1)) + " ",
-    )
+    # Written as text, line by line: an ElementTree of every point was ~70% of a 1M-vertex bake.
+    lines = [
+        '<?xml version="1.0"?>',
+        "<deformerWeight>",
+        "  <headerInfo "
+        + _xml_attrs(
+            fileName=os.path.abspath(os.fspath(path)).replace(os.sep, "/"),
+            worldMatrix=" ".join(_fmt(v) for v in np.eye(4).reshape(-1)) + " ",
+        )
+        + "/>",
+    ]
     if vertices is not None:
         v = np.asarray(vertices, dtype=np.float64)
         if v.shape != (w.shape[0], 3):
             raise ExportError(f"vertices must have shape {(w.shape[0], 3)}, got {v.shape}")
-        sh = ET.SubElement(root, "shape", name=shape, group="-1", stride="3", size=str(len(v)), max=str(len(v)))
-        for i, p in enumerate(v):
-            ET.SubElement(sh, "point", index=str(i), value=" ".join(_fmt(c) for c in p))
+        attrs = _xml_attrs(name=shape, group="-1", stride="3", size=str(len(v)), max=str(len(v)))
+        lines.append(f"  <shape {attrs}>")
+        lines.extend(
+            f'    <point index="{i}" value="{x!r} {y!r} {z!r}"/>' for i, (x, y, z) in enumerate(v.tolist())
+        )
+        lines.append("  </shape>")
     for j, name in enumerate(nm):
         col = w[:, j]
         idx = np.flatnonzero(col != default_value)
-        el = ET.SubElement(
-            root,
-            "weights",
+        attrs = _xml_attrs(
             deformer=deformer,
             source=name,
             shape=shape,
@@ -319,11 +325,17 @@ def write_maya(
             size=str(len(idx)),
             max=str(int(idx[-1]) if len(idx) else 0),
         )
-        for i in idx:
-            ET.SubElement(el, "point", index=str(int(i)), value=_fmt(col[i]))
-    ET.indent(root)
-    data = b'<?xml version="1.0"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
-    _atomic_write(path, data)
+        lines.append(f"  <weights {attrs}>")
+        points = zip(idx.tolist(), col[idx].tolist(), strict=True)
+        lines.extend(f'    <point index="{i}" value="{x!r}"/>' for i, x in points)
+        lines.append("  </weights>")
+    lines.append("</deformerWeight>\n")
+    _atomic_write(path, "\n".join(lines).encode("utf-8"))
+
+
+def _xml_attrs(**attrs: str) -> str:
+    """``key="value"`` pairs with the values escaped for an XML attribute."""
+    return " ".join(f"{k}={quoteattr(str(v))}" for k, v in attrs.items())
 
 
 _DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
