@@ -627,7 +627,7 @@ def finish_split(
         if sorted(cols) != list(range(len(rig))):
             raise FalloffError(f"weights for deformers {sorted(cols)} but the rig has {len(rig)}")
         for j, d in enumerate(rig.deformers):
-            rig._seed(d, d.fingerprint(), cols[j])  # no public way to install computed weights on a Rig
+            rig.cache_weights(d, cols[j])
         files = _write_outputs(it, rig, stages)
         _write_manifest(it, key, rig, t0_seconds + _since(t0))
         with contextlib.suppress(OSError):

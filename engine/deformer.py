@@ -304,7 +304,8 @@ class Deformer:
         return None if pos is None else np.asarray(pos, dtype=np.float64).reshape(3)
 
     # ------------------------------------------------------------------ evaluation
-    def _check_against(self, mesh: Mesh) -> None:
+    def check(self, mesh: Mesh) -> None:
+        """Raise :class:`RegionError` if a selection or correction does not fit ``mesh``."""
         n = mesh.n_vertices
         for what, sel in (("focal", self._focal), ("falloff", self._falloff)):
             if isinstance(sel, tuple):
@@ -331,7 +332,7 @@ class Deformer:
         )
         if self._cache.get("key") == key:
             return self._cache["regions"], self._cache["d_focal"], self._cache["d_falloff"]
-        self._check_against(mesh)
+        self.check(mesh)
         regions = resolve_regions(mesh, self.focal, self.falloff, metric=self.metric, position=pos)
         fo = np.flatnonzero(regions.falloff)
         painted = (self.focal, fo)

@@ -906,11 +906,17 @@ class Rig:
             lru.popitem(last=False)
         return w
 
-    def _seed(self, d: Deformer, fingerprint: str, weights: np.ndarray) -> None:
-        """Install precomputed weights (e.g. read from a project file) for ``d`` at ``fingerprint``."""
+    def cache_weights(self, d: Deformer, weights: Any, fingerprint: str | None = None) -> None:
+        """Install weights computed elsewhere for ``d`` (a project file, a bake worker).
+
+        They are used as long as the deformer's ``fingerprint()`` equals ``fingerprint`` (default:
+        its current one), so a later edit recomputes as usual.
+        """
         w = np.array(weights, dtype=np.float64)
+        if w.shape != (self.mesh.n_vertices,):
+            raise RigError(f"weights for {d.name!r} must have shape ({self.mesh.n_vertices},), got {w.shape}")
         w.setflags(write=False)
-        self._lru(d)[fingerprint] = w
+        self._lru(d)[d.fingerprint() if fingerprint is None else fingerprint] = w
 
     def raw_weights(self) -> np.ndarray:
         """Each deformer's own weights (with edits), not blended: (n_vertices, n_deformers)."""

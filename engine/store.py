@@ -529,7 +529,7 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
             )
     for d, fp, w in seeds:
         if d.fingerprint() == fp and np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1:
-            rig._seed(d, fp, w)
+            rig.cache_weights(d, w, fp)
     rig.clear_history()
     return rig
 

@@ -205,7 +205,7 @@ def transfer_regions(
     """
     proxy = _as_mesh(proxy_mesh, "proxy mesh")
     dense = _as_mesh(dense_mesh, "dense mesh")
-    deformer._check_against(proxy)
+    deformer.check(proxy)
     corr = correspondence if correspondence is not None else closest_points(proxy, dense.vertices, tolerance=tolerance)
     if corr.n_proxy != proxy.n_vertices or len(corr.bary) != dense.n_vertices:
         raise FalloffError("the correspondence was computed for other meshes")
@@ -229,7 +229,7 @@ def transfer_rig(
     corr = closest_points(rig.mesh, dense.vertices, tolerance=tolerance)
     out = Rig(dense, blend=rig.blend)
     for j, d in enumerate(rig.deformers):
-        d._check_against(rig.mesh)
+        d.check(rig.mesh)
         out.add(_transfer(d, corr, threshold), color=rig.colors[j], hidden=rig.hidden[j], locked=rig.locked[j])
     out.clear_history()
     return out
