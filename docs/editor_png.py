@@ -10,21 +10,18 @@ the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chr
 
 from __future__ import annotations
 
-import json
 import os
 import shutil
-import socket
 import subprocess
 import sys
 import tempfile
-import time
-import urllib.request
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.browser.conftest import CHROMIUM_FLAGS, chromium_path  # noqa: E402
+from tests.browser.conftest import start_lab as start_isolated_lab  # noqa: E402
 from tests.browser.labpage import LabPage  # noqa: E402
 
 NOTEBOOK = "01-quickstart.ipynb"
@@ -43,59 +40,20 @@ def _hover_px():
 """
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def start_lab(base: Path) -> tuple[subprocess.Popen, str]:
+    """The tests' isolated JupyterLab, serving a copy of the quickstart laid out as in the repository."""
     root = base / "work"
-    root.mkdir()
-    env = dict(os.environ)
-    for name in ("config", "data", "runtime", "ipython"):
-        (base / name).mkdir()
-    env.update(
-        JUPYTER_CONFIG_DIR=str(base / "config"),
-        JUPYTER_DATA_DIR=str(base / "data"),
-        JUPYTER_RUNTIME_DIR=str(base / "runtime"),
-        IPYTHONDIR=str(base / "ipython"),
-        JUPYTER_PLATFORM_DIRS="1",
-        JUPYTERLAB_SETTINGS_DIR=str(base / "config" / "lab-user-settings"),
-        JUPYTERLAB_WORKSPACES_DIR=str(base / "config" / "lab-workspaces"),
-        OPEN3D_DISABLE_WEB_VISUALIZER="true",
-        PATH=str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", ""),
-    )
-    labconfig = base / "config" / "labconfig"
-    labconfig.mkdir(parents=True)
-    news = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False}}
-    (labconfig / "default_setting_overrides.json").write_text(json.dumps(news))
-    # the notebook and the screenshot it embeds, laid out as in the repository
-    (root / "notebooks").mkdir()
+    (root / "notebooks").mkdir(parents=True)
     (root / "docs").mkdir()
     shutil.copy(ROOT / "notebooks" / NOTEBOOK, root / "notebooks" / NOTEBOOK)
     if OUT.exists():
         shutil.copy(OUT, root / "docs" / OUT.name)
-    port = free_port()
-    log = open(base / "lab.log", "w")  # noqa: SIM115 - open for the server's life
-    cmd = [
-        sys.executable, "-m", "jupyterlab", "--no-browser", "--ip=127.0.0.1", f"--port={port}", "--allow-root",
-        "--ServerApp.token=", "--ServerApp.password=", "--ServerApp.disable_check_xsrf=True",
-        "--LabApp.expose_app_in_browser=True", f"--ServerApp.root_dir={root}",
-    ]  # fmt: skip
-    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root / "notebooks")
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 60
-    while True:
-        try:
-            with urllib.request.urlopen(url + "/api/status", timeout=2) as r:
-                if r.status == 200:
-                    return proc, url
-        except OSError:
-            pass
-        if proc.poll() is not None or time.monotonic() > deadline:
-            raise RuntimeError("JupyterLab did not start:\n" + (base / "lab.log").read_text()[-4000:])
-        time.sleep(0.3)
+    env = dict(os.environ)
+    env.update(
+        OPEN3D_DISABLE_WEB_VISUALIZER="true",
+        PATH=str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", ""),
+    )
+    return start_isolated_lab(base, root, cwd=root / "notebooks", env=env)
 
 
 def main() -> int:

@@ -79,32 +79,31 @@ def write_notebook(path: Path, mesh: Path, width: int = 640, height: int = 480) 
     nbformat.write(nb, str(path))
 
 
-@pytest.fixture(scope="session")
-def lab(tmp_path_factory):
-    """A running JupyterLab server: yields ``{"url", "root"}``."""
-    base = tmp_path_factory.mktemp("jupyter")
-    root = base / "work"
-    root.mkdir()
-    env = dict(os.environ)
+def start_lab(base: Path, root: Path, cwd: Path | None = None, env: dict | None = None) -> tuple[subprocess.Popen, str]:
+    """Start JupyterLab on a free localhost port with every Jupyter folder isolated under ``base``.
+
+    Serves ``root``; returns the process and its URL once ``/api/status`` answers. Also used by
+    ``docs/editor_png.py`` for the README screenshot.
+    """
+    full = dict(os.environ if env is None else env)
     for name in ("config", "data", "runtime", "ipython"):
-        (base / name).mkdir()
-    env.update(
+        (base / name).mkdir(exist_ok=True)
+    full.update(
         JUPYTER_CONFIG_DIR=str(base / "config"),
         JUPYTER_DATA_DIR=str(base / "data"),
         JUPYTER_RUNTIME_DIR=str(base / "runtime"),
         IPYTHONDIR=str(base / "ipython"),
         JUPYTER_PLATFORM_DIRS="1",
         PYDEVD_DISABLE_FILE_VALIDATION="1",
+        JUPYTERLAB_SETTINGS_DIR=str(base / "config" / "lab-user-settings"),
+        JUPYTERLAB_WORKSPACES_DIR=str(base / "config" / "lab-workspaces"),
     )
     # silence the news popup: a default-settings override in the isolated config dir
     labconfig = base / "config" / "labconfig"
-    labconfig.mkdir(parents=True)
+    labconfig.mkdir(parents=True, exist_ok=True)
     payload = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False}}
     (labconfig / "default_setting_overrides.json").write_text(json.dumps(payload))
-    env["JUPYTERLAB_SETTINGS_DIR"] = str(base / "config" / "lab-user-settings")
-    env["JUPYTERLAB_WORKSPACES_DIR"] = str(base / "config" / "lab-workspaces")
     port = _free_port()
-    log = open(base / "lab.log", "w")  # noqa: SIM115 - kept open for the server's life
     cmd = [
         sys.executable,
         "-m",
@@ -119,27 +118,35 @@ def lab(tmp_path_factory):
         "--LabApp.expose_app_in_browser=True",
         f"--ServerApp.root_dir={root}",
     ]
-    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, cwd=root)
+    with open(base / "lab.log", "w") as log:  # the server keeps its own copy of the file descriptor
+        proc = subprocess.Popen(cmd, env=full, stdout=log, stderr=subprocess.STDOUT, cwd=cwd or root)
     url = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 60
     while True:
         try:
             with urllib.request.urlopen(url + "/api/status", timeout=2) as r:
                 if r.status == 200:
-                    break
+                    return proc, url
         except OSError:
             pass
         if proc.poll() is not None or time.monotonic() > deadline:
-            log.flush()
             raise RuntimeError("JupyterLab did not start:\n" + (base / "lab.log").read_text()[-4000:])
         time.sleep(0.3)
+
+
+@pytest.fixture(scope="session")
+def lab(tmp_path_factory):
+    """A running JupyterLab server: yields ``{"url", "root"}``."""
+    base = tmp_path_factory.mktemp("jupyter")
+    root = base / "work"
+    root.mkdir()
+    proc, url = start_lab(base, root)
     yield {"url": url, "root": root, "log": base / "lab.log"}
     proc.terminate()
     try:
         proc.wait(timeout=15)
     except subprocess.TimeoutExpired:
         proc.kill()
-    log.close()
 
 
 @pytest.fixture(scope="session")
