@@ -479,8 +479,9 @@ class Deformer:
             warp=Warp.from_dict(d["warp"]) if d.get("warp") is not None else None,
             max_weight=d.get("max_weight", 1.0),
             min_weight=d.get("min_weight", 0.0),
-            offsets=tuple(d["offsets"]) if d.get("offsets") else None,
-            overrides=tuple(d["overrides"]) if d.get("overrides") else None,
+            # _pairs validates whatever is stored there (a pair of lists, a mapping, or junk)
+            offsets=d.get("offsets") or None,
+            overrides=d.get("overrides") or None,
             control=control,
             position=d.get("position"),
         )

@@ -347,3 +347,11 @@ def test_weights_are_finite_and_bounded_on_random_meshes(case):
     assert np.allclose(w[focal], hi)
     reg = resolve_regions(m, focal, falloff, metric=metric, position=(0, 0, 0))
     assert np.all(w[reg.unaffected] == 0)
+
+
+@pytest.mark.parametrize("bad", [1, "ab", [1], [[0], ["x"]], {"0": "a"}, [[0, 1], [0.5, 0.2, 0.1]]])
+def test_saved_corrections_that_are_not_pairs_are_region_errors(bad):
+    # found by tests/test_fuzz.py: a saved "offsets": 1 raised a bare TypeError
+    for key in ("offsets", "overrides"):
+        with pytest.raises(RegionError):
+            Deformer.from_dict({"name": "d", key: bad})
