@@ -200,6 +200,18 @@ class Mesh:
         return mesh
 
     @classmethod
+    def coerce(cls, obj: Any) -> Mesh | None:
+        """``obj`` as a Mesh: a Mesh itself, a mesh file path (loaded), or a trimesh-like object
+        with ``vertices`` and ``faces``; None for anything else (the caller names the error)."""
+        if isinstance(obj, Mesh):
+            return obj
+        if isinstance(obj, str | os.PathLike):
+            return cls.load(obj)
+        if hasattr(obj, "vertices") and hasattr(obj, "faces"):
+            return cls.from_trimesh(obj)
+        return None
+
+    @classmethod
     def example(cls, name: str = "spot") -> Mesh:
         """A mesh shipped with the package: ``"spot"`` (Keenan Crane's CC0 cow, 2,930 vertices)."""
         if name not in EXAMPLES:

@@ -289,12 +289,9 @@ class Rig:
 
     @staticmethod
     def _as_mesh(mesh: Any) -> Mesh:
-        if isinstance(mesh, Mesh):
-            return mesh
-        if isinstance(mesh, str | os.PathLike):
-            return Mesh.load(mesh)
-        if hasattr(mesh, "vertices") and hasattr(mesh, "faces"):
-            return Mesh.from_trimesh(mesh)
+        found = Mesh.coerce(mesh)
+        if found is not None:
+            return found
         raise RigError(f"a Rig needs a Mesh (or a trimesh or a mesh file path), got {type(mesh).__name__}")
 
     # ------------------------------------------------------------------ lookup

@@ -20,7 +20,6 @@ the proxy, so precision follows the mesh's size, not its distance from the origi
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -75,12 +74,9 @@ class Correspondence:
 
 
 def _as_mesh(m: Any, what: str) -> Mesh:
-    if isinstance(m, Mesh):
-        return m
-    if isinstance(m, str | os.PathLike):
-        return Mesh.load(m)
-    if hasattr(m, "vertices") and hasattr(m, "faces"):
-        return Mesh.from_trimesh(m)
+    found = Mesh.coerce(m)
+    if found is not None:
+        return found
     raise FalloffError(f"the {what} must be a Mesh, a trimesh or a mesh file path, got {type(m).__name__}")
 
 
