@@ -176,7 +176,7 @@ def probe(source: str, whole: bool = False) -> dict:
 
 def section_open(smoke: bool) -> str:
     sources = [("spot (shipped)", str(HERE.parents[0] / "engine" / "data" / "spot.obj"))] if smoke else [
-        ("ogre.obj", str(HERE.parents[1] / "shared" / "meshes" / "ogre.obj")),
+        ("ogre.obj", str(HERE.parents[0] / "data" / "meshes" / "ogre.obj")),
         ("sphere 655,362", "sphere:8"),
     ]
     rows = []

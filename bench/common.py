@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
+#: The repository's own copies of the real test meshes (credits in data/meshes/README.md).
+MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 
 # Icosphere subdivision levels and their vertex counts.
 SPHERES = {4: 2562, 5: 10242, 6: 40962, 7: 163842, 8: 655362}
@@ -30,7 +31,7 @@ def sphere(level: int):
 
 
 def shared(name: str):
-    """A mesh from ../shared/meshes (warnings about its defects silenced)."""
+    """A mesh from data/meshes (warnings about its defects silenced)."""
     from falloff.engine import Mesh
 
     with warnings.catch_warnings():

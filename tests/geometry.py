@@ -10,9 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-MESHES = Path(__file__).resolve().parents[1].parent / "shared" / "meshes"
-if not MESHES.is_dir():  # CI clones the repo beside shared/ as well; fall back to the work tree layout
-    MESHES = Path("/work/shared/meshes")
+#: The repository's own copies of the real test meshes (credits in data/meshes/README.md).
+MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 
 
 def grid(nx: int, ny: int, width: float = 1.0, height: float = 1.0):

@@ -10,7 +10,7 @@ from falloff.engine.mesh import DegenerateFacesWarning
 
 from .geometry import MESHES, grid
 
-# Vertex and face counts from ../shared/meshes/README.md (independent of our loader).
+# Vertex and face counts from data/meshes/README.md (independent of our loader).
 SHARED = {
     "woody": (694, 1267),
     "cow": (2903, 5804),
@@ -99,7 +99,7 @@ def test_edges_and_components_agree_with_trimesh():
     m = Mesh.load(MESHES / "ogre.obj")
     tm = trimesh.Trimesh(m.vertices, m.faces, process=False)
     assert len(m.edges) == len(tm.edges_unique)
-    assert m.n_components == 44  # shared/meshes README and GEODESICS.md: ogre has 44 parts
+    assert m.n_components == 44  # data/meshes README and GEODESICS.md: ogre has 44 parts
     assert len(m.degenerate_faces) == 4
     bunny = Mesh.load(MESHES / "stanford-bunny.obj")
     assert len(bunny.boundary_edges) > 0  # the bunny is open (holes)

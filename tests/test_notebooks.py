@@ -32,9 +32,9 @@ KERNEL_NAME = "falloff-venv"
 
 
 def meshes_dir() -> Path:
-    """The shared meshes: ``FALLOFF_MESHES``, else ``../shared/meshes`` beside the repository."""
+    """The test meshes: ``FALLOFF_MESHES``, else the repository's own ``data/meshes``."""
     env = os.environ.get("FALLOFF_MESHES")
-    return Path(env) if env else ROOT.parent / "shared" / "meshes"
+    return Path(env) if env else ROOT / "data" / "meshes"
 
 
 def notebook_paths() -> list[Path]:

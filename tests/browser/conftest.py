@@ -41,9 +41,9 @@ VIEWPORT = {"width": 1440, "height": 1000}
 
 
 def meshes_dir() -> Path:
-    """The shared test meshes (``FALLOFF_MESHES`` or ``../shared/meshes`` beside the repository)."""
+    """The test meshes (``FALLOFF_MESHES``, else the repository's own ``data/meshes``)."""
     env = os.environ.get("FALLOFF_MESHES")
-    return Path(env) if env else (ROOT.parent / "shared" / "meshes")
+    return Path(env) if env else (ROOT / "data" / "meshes")
 
 
 def chromium_path() -> str | None:
@@ -172,7 +172,7 @@ def artifacts() -> Path:
 def copy_mesh(lab: dict, name: str) -> Path:
     src = meshes_dir() / name
     if not src.exists():
-        raise FileNotFoundError(f"test mesh {src} not found; set FALLOFF_MESHES to the shared meshes folder")
+        raise FileNotFoundError(f"test mesh {src} not found; it ships in data/meshes/ (or set FALLOFF_MESHES)")
     dst = Path(lab["root"]) / name
     if not dst.exists():
         shutil.copy(src, dst)
