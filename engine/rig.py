@@ -40,6 +40,7 @@ from .blend import blend as blend_weights
 from .controls import Control, control_from_dict
 from .deformer import Deformer
 from .errors import RegionError, RigError, UnknownDeformerError
+from .html import write_html
 from .mesh import Mesh
 from .regions import as_indices
 from .warp import Warp
@@ -1010,6 +1011,10 @@ class Rig:
             self._joint_pivots(),
             self._joint_matrices() if posed else None,
         )
+
+    def export_html(self, path: str | os.PathLike[str], *, title: str | None = None) -> None:
+        """Write one self-contained HTML page of this rig that opens offline (see :mod:`falloff.engine.html`)."""
+        write_html(path, self, title=title)
 
     def joint_positions(self) -> np.ndarray:
         """Where each deformer's joint sits in exports, (k, 3) float64.
