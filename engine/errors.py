@@ -61,3 +61,7 @@ class UnknownDeformerError(RigError, KeyError):
 
     def __str__(self) -> str:  # KeyError would repr() the message
         return str(self.args[0]) if self.args else ""
+
+
+class SymmetryError(FalloffError, ValueError):
+    """A mirrored edit on a mesh (or a part of it) that is not symmetric, or a bad symmetry axis."""

@@ -43,6 +43,8 @@ from .errors import RegionError, RigError, UnknownDeformerError
 from .html import write_html
 from .mesh import Mesh
 from .regions import as_indices
+from .symmetry import Mirror, mirror_map, mirrored_name
+from .symmetry import mirror_deformer as _mirror_deformer
 from .warp import Warp
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
@@ -283,7 +285,10 @@ class Rig:
         self._cache: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
         self._seen: dict[int, tuple[int, str]] = {}
         self.stats = {"computed": 0, "reused": 0}
+        self._mirrors: dict[tuple, Mirror] = {}
         self.cache_size = 4  # weight vectors kept per deformer (recent states, for instant undo)
+        self.keep_size = 8  # and the states where undo steps began (a stroke pushes those out of the above)
+        self._kept: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
         with self._paused_history(), self.transaction("init"):  # one capture, not one per add
             for d in deformers:
                 self.add(d)
@@ -410,6 +415,8 @@ class Rig:
             yield self
             return
         deformers = {id(e.deformer): e.deformer for e in self._entries}
+        for d in deformers.values():  # the state before an undo step stays cached: undo recomputes nothing
+            self._keep_weights(d)
         txn = {
             "label": label,
             "struct": self._struct(),
@@ -771,6 +778,37 @@ class Rig:
         with self.transaction(f"move {e.deformer.name}"):
             yield e.deformer.control
 
+    def mirror(self, axis: str = "x", tolerance: float | None = None) -> Mirror:
+        """The mesh's mirror correspondence across its centre plane (cached per axis and tolerance)."""
+        key = (axis, tolerance)
+        m = self._mirrors.get(key)
+        if m is None:
+            m = self._mirrors[key] = mirror_map(self.mesh, axis, tolerance)
+        return m
+
+    def mirror_deformer(
+        self,
+        key: str | int | Deformer,
+        new_name: str | None = None,
+        axis: str = "x",
+        *,
+        tolerance: float | None = None,
+    ) -> str:
+        """Copy a deformer to the other side of the mesh, as one undo step; returns the copy's name.
+
+        Regions and corrections go to the mirror vertices (closest point within ``tolerance``,
+        :func:`falloff.engine.symmetry.mirror_map`); warp, limits and metric are copied; the control
+        is mirrored (a joint's pivot and rotation reflected). ``new_name`` defaults to the name
+        with left and right (``_L`` / ``_R``, ``l_`` / ``r_``) swapped, else ``NAME_mirror``.
+        Raises :class:`SymmetryError` where the mesh is not symmetric under the deformer's regions.
+        """
+        e = self._entry(key)
+        name = new_name or mirrored_name(e.deformer.name, self.names)
+        copy = _mirror_deformer(e.deformer, self.mirror(axis, tolerance), name)
+        with self.transaction(f"mirror {e.deformer.name}"):
+            self.add(copy)
+        return name
+
     # ------------------------------------------------------------------ explicit weight edits
     def deformer_weights(self, key: str | int | Deformer) -> np.ndarray:
         """One deformer's own weights (with its edits, before blending), (n,) float64."""
@@ -882,6 +920,24 @@ class Rig:
             self._seen.pop(id(d), None)
         return entry[1]
 
+    def _keep_weights(self, d: Deformer) -> None:
+        """Move ``d``'s current weights (if cached) to the undo-step cache, which keeps step boundaries.
+
+        The plain cache holds the last few states, which a long stroke's dabs push out; this one
+        holds the states where undo steps begin (``keep_size`` of them), so Undo and Redo find them.
+        """
+        seen = self._seen.get(id(d))
+        lru = self._lru(d)
+        if seen is None or seen[0] != d.revision or seen[1] not in lru:
+            return
+        kept = self._kept.setdefault(id(d), (d, OrderedDict()))
+        if kept[0] is not d:
+            kept = self._kept[id(d)] = (d, OrderedDict())
+        kept[1][seen[1]] = lru[seen[1]]
+        kept[1].move_to_end(seen[1])
+        while len(kept[1]) > self.keep_size:
+            kept[1].popitem(last=False)
+
     def _weights_of(self, d: Deformer) -> np.ndarray:
         key = id(d)
         lru = self._lru(d)
@@ -892,6 +948,11 @@ class Rig:
             return lru[seen[1]]
         fp = d.fingerprint()
         self._seen[key] = (d.revision, fp)
+        kept = self._kept.get(key)
+        if fp not in lru and kept is not None and kept[0] is d and fp in kept[1]:
+            lru[fp] = kept[1][fp]
+            while len(lru) > self.cache_size:
+                lru.popitem(last=False)
         if fp in lru:
             self.stats["reused"] += 1
             lru.move_to_end(fp)
@@ -932,6 +993,9 @@ class Rig:
             if k not in live:
                 del self._cache[k]
                 self._seen.pop(k, None)
+        for k in list(self._kept):
+            if k not in live:
+                del self._kept[k]
 
     def weights(self) -> np.ndarray:
         """Blended weights, (n_vertices, n_deformers) float64 (a new array).

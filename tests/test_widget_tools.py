@@ -74,9 +74,14 @@ def test_grow_shrink_invert_clear(rig):
 
 
 def test_default_and_posed_controls(rig):
-    rig.set_regions("d", focal=[0, 1, 9, 10])
+    # a joint pivots where the focal part joins the rest: the focal rows 6-8 of the grid meet the
+    # rest along row 6, so the pivot is row 6's middle (not the focal centroid, row 7)
+    top = np.flatnonzero(rig.row >= 6)
+    rig.set_regions("d", focal=top)
     j = tools.default_control(rig, "d", "matrix")
-    np.testing.assert_allclose(j.position, rig.mesh.vertices[[0, 1, 9, 10]].mean(axis=0))
+    row6 = rig.mesh.vertices[rig.row == 6]
+    np.testing.assert_allclose(j.position, row6.mean(axis=0), atol=1e-12)
+    assert abs(j.position[1] - 6 / 8) < 1e-12
     moved = tools.pose_control(j, j, [0.0, 0.5, 0.0])
     np.testing.assert_allclose(moved.deform(np.zeros((1, 3))), [[0.0, 0.5, 0.0]])
     assert j.is_identity()  # the rest control is not changed
