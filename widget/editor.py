@@ -97,7 +97,7 @@ class _OpeningBar:
                     style={"description_width": "initial"},
                     layout=W.Layout(width="420px"),
                 )
-                display(self.bar)
+                self.handle = display(self.bar, display_id=True)
         except Exception:  # noqa: BLE001 - no notebook: no bar
             self.bar = None
 
@@ -107,6 +107,11 @@ class _OpeningBar:
 
     def close(self) -> None:
         if self.bar is not None:
+            # Blank the output first: Voila draws outputs after the cell ran, and a closed widget left
+            # in them shows as "Error displaying widget: model not found".
+            from IPython.display import HTML
+
+            self.handle.update(HTML(""))
             self.bar.close()
 
 

@@ -155,19 +155,23 @@ class Viewport:
             visible=False,
         )
         self.camera.children = [key, self.screen_plane, self.outline]
+        # The mesh sits in a group moved by -center, so the orbit pivot is the world origin: in Voila the
+        # orbit controls first aim the camera at their default target (the origin) and the mesh was drawn
+        # off-centre; with the pivot at the origin that first aim already frames it.
+        self.content = p3.Group(
+            children=[self.surface, self.wireframe, self.marker, self.control_marker],
+            position=(-self.center).tolist(),
+        )
         self.scene = p3.Scene(
             children=[
-                self.surface,
-                self.wireframe,
-                self.marker,
-                self.control_marker,
+                self.content,
                 self.camera,
                 p3.AmbientLight(color="#ffffff", intensity=0.45),
                 p3.DirectionalLight(color="#ffffff", intensity=0.25, position=[-1.0, 0.5, -1.0]),
             ],
             background=BACKGROUND,
         )
-        self.orbit = p3.OrbitControls(controlling=self.camera, target=self.center.tolist())
+        self.orbit = p3.OrbitControls(controlling=self.camera, target=[0.0, 0.0, 0.0])
         self.screen_down = p3.Picker(controlling=self.screen_plane, event="mousedown")
         self.screen_move = p3.Picker(controlling=self.screen_plane, event="mousemove")
         self.screen_up = p3.Picker(controlling=self.screen_plane, event="mouseup")
@@ -204,22 +208,24 @@ class Viewport:
         depth = rel @ back
         need = np.maximum(np.abs(rel @ up) / t, np.abs(rel @ right) / (t * aspect)) * 1.12
         dist = float(np.max(depth + need))
-        eye = self.center + back * dist
+        eye = back * dist  # world coordinates: the mesh's centre is the origin (see self.content)
         with self.camera.hold_sync():
             self.camera.position = eye.tolist()
-            self.camera.quaternion = _quat_look(eye, self.center, up)
+            self.camera.quaternion = _quat_look(eye, np.zeros(3), up)
             self.camera.up = up.tolist()
-        self.orbit.target = self.center.tolist()
+        self.orbit.target = [0.0, 0.0, 0.0]
 
     def view_projection(self) -> np.ndarray:
-        """The camera's current projection @ view matrix (from the last synced camera pose)."""
+        """The camera's projection @ view matrix for mesh coordinates (from the last synced camera pose)."""
         rot = _rotation_from_quat(self.camera.quaternion)
         eye = np.asarray(self.camera.position, dtype=np.float64)
         view = np.eye(4)
         view[:3, :3] = rot.T
         view[:3, 3] = -rot.T @ eye
+        to_world = np.eye(4)  # mesh coordinates -> world (the content group's offset)
+        to_world[:3, 3] = -self.center
         proj = selection.perspective(self.fov, self.width / self.height, self.near, self.far)
-        return proj @ view
+        return proj @ view @ to_world
 
     def uv_to_ndc(self, uv: Any) -> np.ndarray:
         """Screen-plane hit uv -> normalized device coordinates."""
