@@ -1,4 +1,5 @@
-"""falloff.engine: focal/falloff deformation weights (US patent 5,892,691) on triangle meshes.
+"""falloff.engine: focal/falloff deformation weights (US patent 5,892,691) on triangle meshes and
+on the control points of NURBS surfaces and spline curves.
 
 The engine is plain numpy/scipy/trimesh (+ numba for the surface metric's front, open3d for mesh
 checks and ray casting, imported lazily). It never imports Jupyter.
@@ -21,6 +22,8 @@ from .errors import (
     MeshError,
     MeshFileError,
     MetricError,
+    NurbsError,
+    NurbsFileError,
     ProjectFileError,
     RegionError,
     RigError,
@@ -28,6 +31,7 @@ from .errors import (
     WarpError,
 )
 from .mesh import Mesh
+from .nurbs import NurbsSurface, SplineCurve
 from .regions import Regions, resolve_regions
 from .warp import Warp
 
@@ -44,11 +48,15 @@ __all__ = [
     "MeshError",
     "MeshFileError",
     "MetricError",
+    "NurbsError",
+    "NurbsFileError",
+    "NurbsSurface",
     "ProjectFileError",
     "RegionError",
     "Regions",
     "Rig",
     "RigError",
+    "SplineCurve",
     "UnknownDeformerError",
     "Warp",
     "WarpError",

@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .cvnet import points_of
 from .distance import check_metric, distances_at_pair
 from .errors import ControlError, RegionError
 from .fmm import FOCAL, UNAFFECTED
@@ -306,6 +307,7 @@ class Deformer:
     # ------------------------------------------------------------------ evaluation
     def check(self, mesh: Mesh) -> None:
         """Raise :class:`RegionError` if a selection or correction does not fit ``mesh``."""
+        mesh = points_of(mesh)
         n = mesh.n_vertices
         for what, sel in (("focal", self._focal), ("falloff", self._falloff)):
             if isinstance(sel, tuple):
@@ -325,6 +327,7 @@ class Deformer:
 
     def _distances(self, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray]:
         """Regions and (D_focal, D_falloff) on the falloff vertices, cached per mesh and regions."""
+        mesh = points_of(mesh)  # a parametric model is weighed on its control points
         pos = self.control_position
         key = (
             mesh.uid, self.metric, self.focal.tobytes(), self.falloff.tobytes(),
@@ -381,12 +384,14 @@ class Deformer:
 
         Parameters
         ----------
-        mesh : Mesh
+        mesh : Mesh, NurbsSurface or SplineCurve
+            A parametric model is weighed on its control points (n = its number of CVs).
 
         Returns
         -------
         Evaluation
         """
+        mesh = points_of(mesh)
         regions, d_fc, d_fo = self._distances(mesh)
         n = mesh.n_vertices
         fo = np.flatnonzero(regions.falloff)
@@ -411,13 +416,15 @@ class Deformer:
 
         Parameters
         ----------
-        mesh : Mesh
+        mesh : Mesh, NurbsSurface or SplineCurve
+            A parametric model is weighed on its control points (n = its number of CVs).
 
         Returns
         -------
         (n,) float64
             In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
         """
+        mesh = points_of(mesh)
         regions, d_fc, d_fo = self._distances(mesh)
         # Only the painted vertices are touched: the cost of an edit stays with its region.
         out = np.zeros(mesh.n_vertices)

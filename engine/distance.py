@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .cvnet import points_of
 from .errors import MetricError, RegionError
 
 if TYPE_CHECKING:
@@ -222,6 +223,7 @@ def distance_field(
     (n,) float64
         +inf where a vertex is unreachable (another connected component) or beyond ``limit``.
     """
+    mesh = points_of(mesh)  # a parametric model: distances between its control points
     metric = check_metric(metric, mesh)
     src = as_source_indices(mesh, sources)
     lim = np.inf if limit is None else float(limit)

@@ -24,6 +24,14 @@ class MeshFileError(FalloffError, OSError):
     """A mesh file cannot be read (missing, unknown format, not a mesh)."""
 
 
+class NurbsError(FalloffError, ValueError):
+    """A spline curve or NURBS surface is malformed (shapes, degree, knot vector, rational weights)."""
+
+
+class NurbsFileError(FalloffError, OSError):
+    """A ``.3dm`` file cannot be read or written (missing, not OpenNURBS, no curve or surface in it)."""
+
+
 class RegionError(FalloffError, IndexError, ValueError):
     """A region selection is invalid (index out of range, mask of the wrong length)."""
 

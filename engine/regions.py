@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .cvnet import points_of
 from .errors import RegionError
 
 if TYPE_CHECKING:
@@ -162,6 +163,7 @@ def resolve_regions(
     """
     from .distance import distance_field
 
+    mesh = points_of(mesh)  # a parametric model: regions are sets of control points
     n = mesh.n_vertices
     fc_idx = as_indices(focal, n, "focal")
     fo_idx = as_indices(falloff, n, "falloff")

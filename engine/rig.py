@@ -38,10 +38,12 @@ import numpy as np
 from .blend import BLEND_MODES, BlendError
 from .blend import blend as blend_weights
 from .controls import Control, control_from_dict
+from .cvnet import points_of
 from .deformer import Deformer
 from .errors import RegionError, RigError, UnknownDeformerError
 from .html import write_html
 from .mesh import Mesh
+from .model import Model, coerce_model, is_parametric
 from .regions import as_indices
 from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
@@ -270,7 +272,10 @@ class Rig:
         *,
         max_undo: int = 200,
     ) -> None:
-        self.mesh = self._as_mesh(mesh)
+        #: What the rig holds: a Mesh, or a NurbsSurface / SplineCurve (docs/PARAMETRIC.md).
+        self.model: Model = self._as_model(mesh)
+        #: The points the weights live on: the mesh, or the parametric model's control net.
+        self.mesh = points_of(self.model)
         if blend not in BLEND_MODES:
             raise BlendError(f"unknown blend mode {blend!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
         self._blend = blend
@@ -294,11 +299,27 @@ class Rig:
                 self.add(d)
 
     @staticmethod
-    def _as_mesh(mesh: Any) -> Mesh:
-        found = Mesh.coerce(mesh)
+    def _as_model(model: Any) -> Model:
+        found = coerce_model(model)
         if found is not None:
             return found
-        raise RigError(f"a Rig needs a Mesh (or a trimesh or a mesh file path), got {type(mesh).__name__}")
+        raise RigError(
+            "a Rig needs a Mesh, a NurbsSurface or a SplineCurve (or a trimesh, a mesh file or a .3dm path), "
+            f"got {type(model).__name__}"
+        )
+
+    @property
+    def is_parametric(self) -> bool:
+        """True when the rig holds a NURBS surface or spline curve (its points are control points)."""
+        return is_parametric(self.model)
+
+    def deformed_model(self, weights: Any = None) -> Model:
+        """The model posed: a Mesh with the deformed vertices, or a NurbsSurface / SplineCurve with
+        the deformed control points (same degree, knots and rational weights). See :meth:`deform`."""
+        moved = self.deform(weights)
+        if is_parametric(self.model):
+            return self.model.with_points(moved)
+        return Mesh(moved, self.model.faces, name=self.model.name)
 
     # ------------------------------------------------------------------ lookup
     def __len__(self) -> int:
@@ -1011,7 +1032,7 @@ class Rig:
 
     # ------------------------------------------------------------------ deformation
     def deform(self, weights: Any = None) -> np.ndarray:
-        """Deformed vertex positions, (n_vertices, 3).
+        """Deformed vertex positions, (n_vertices, 3) (a parametric model's deformed control points).
 
         ``P + sum_i w_i * (control_i(P) - P)`` with the blended weights: in "normalize" mode (the
         weights sum to 1 where any is non-zero) this is the weighted sum of the controls' results,
