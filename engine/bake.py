@@ -307,7 +307,10 @@ def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = No
     """
     h = hashlib.sha256()
     h.update(f"falloff-bake-{BAKE_VERSION}|{_version()}|{rig.blend}|".encode())
-    _mesh_digest(h, rig.mesh.vertices, rig.mesh.faces)
+    if rig.is_parametric:  # degree, knots and rational weights change the surface metric too
+        h.update(json.dumps(rig.model.to_dict(), sort_keys=True).encode())
+    else:
+        _mesh_digest(h, rig.mesh.vertices, rig.mesh.faces)
     for d, locked in zip(rig.deformers, rig.locked, strict=True):
         h.update(json.dumps([d.name, bool(locked), d.fingerprint()]).encode())
     h.update(json.dumps([sorted(formats), target_digest]).encode())
@@ -458,6 +461,11 @@ def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
     from .rig import Rig
 
     source = saved
+    if item.target_mesh is not None and saved.is_parametric:
+        raise FalloffError(
+            f"{item.project} is weighed on the control points of a {type(saved.model).__name__}; "
+            "a target mesh applies to mesh projects only: bake it without --target-mesh"
+        )
     if item.target_mesh is not None:
         from .mesh import Mesh
         from .transfer import transfer_rig
@@ -470,7 +478,7 @@ def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
         t = time.perf_counter()
         source = transfer_rig(saved, dense)
         stages["transfer"] = _since(t)
-    rig = Rig(source.mesh, blend=source.blend)
+    rig = Rig(source.model, blend=source.blend)
     for j, d in enumerate(source.deformers):
         rig.add(d.copy(), color=source.colors[j], hidden=source.hidden[j], locked=source.locked[j])
     rig.clear_history()
@@ -530,7 +538,8 @@ def bake_item(
                 ).to_dict()  # fmt: skip
         rig = _prepare(it, saved, stages)
         base = {"n_vertices": rig.mesh.n_vertices, "n_deformers": len(rig), "key": key, "stages": stages}
-        if split_vertices is not None and rig.mesh.n_vertices >= split_vertices and len(rig) > 1:
+        split = split_vertices is not None and rig.mesh.n_vertices >= split_vertices and len(rig) > 1
+        if split and not rig.is_parametric:  # a control net is small: one task weighs it
             t = time.perf_counter()
             staging = _stage(it, rig, key)
             stages["stage"] = _since(t)

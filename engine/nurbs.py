@@ -508,6 +508,49 @@ class SplineCurve(_Parametric):
         """The curve sampled at ``resolution`` points per knot span (a Mesh without faces)."""
         return self.tessellation(resolution).mesh
 
+    def tube(self, radius: float | None = None, sides: int = 8, resolution: Any = 16) -> Tessellation:
+        """A thin closed-profile tube around the curve, for exports that need triangles (glTF, USD).
+
+        Rings of ``sides`` vertices at the samples of :meth:`tessellation`, framed by parallel
+        transport (no twist); each ring vertex carries the basis of its curve point, so weights
+        interpolated onto the tube are those of the curve.
+
+        Parameters
+        ----------
+        radius : float, optional
+            Default: 0.5 % of the control points' bounding-box diagonal.
+        sides : int
+            Vertices per ring (>= 3).
+        """
+        if int(sides) < 3:
+            raise NurbsError(f"a tube needs at least 3 sides, got {sides}")
+        line = self.tessellation(resolution)
+        C = line.mesh.vertices
+        r = 0.005 * self.net.scale if radius is None else float(radius)
+        if not np.isfinite(r) or r <= 0:
+            raise NurbsError(f"tube radius must be a positive number, got {radius!r}")
+        T = self.derivative(line.u)
+        T /= np.maximum(np.linalg.norm(T, axis=1, keepdims=True), 1e-300)
+        seed = np.eye(3)[np.argmin(np.abs(T[0]))]
+        N = np.zeros_like(T)
+        N[0] = np.cross(T[0], seed)
+        for i in range(len(T)):  # parallel transport: keep the previous normal, minus its tangent part
+            prev = N[i - 1] if i else N[0]
+            n = prev - (prev @ T[i]) * T[i]
+            N[i] = n / max(np.linalg.norm(n), 1e-300)
+        B = np.cross(T, N)
+        phi = 2 * np.pi * np.arange(int(sides)) / int(sides)
+        ring = np.cos(phi)[None, :, None] * N[:, None, :] + np.sin(phi)[None, :, None] * B[:, None, :]
+        pts = C[:, None, :] + r * ring
+        m, k = len(C), int(sides)
+        a, b = np.meshgrid(np.arange(m - 1), np.arange(k), indexing="ij")
+        p0 = (a * k + b).ravel()
+        p1 = (a * k + (b + 1) % k).ravel()
+        faces = np.concatenate([np.stack([p0, p0 + k, p1 + k], 1), np.stack([p0, p1 + k, p1], 1)])
+        rows = np.repeat(np.arange(m), k)
+        mesh = Mesh(pts.reshape(-1, 3), faces, name=self.name)
+        return Tessellation(mesh, line.u[rows], line.v[rows], line.basis[rows])
+
     def _surface_front(self) -> Any:
         g = self.greville()
         steps = [self.arc_length(a, b) for a, b in zip(g[:-1], g[1:], strict=True)]

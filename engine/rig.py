@@ -1081,17 +1081,41 @@ class Rig:
 
         return open_rig(path)
 
+    def skin_mesh(self, resolution: int = 8) -> tuple[Mesh, np.ndarray]:
+        """The triangle mesh and per-vertex blended weights that skinned exports (glTF, USD) write.
+
+        A mesh rig: its mesh and :meth:`weights`. A NURBS surface: its tessellation
+        (``resolution`` quads per knot span), each vertex weighted by the CV weights interpolated
+        with the surface's rational basis, so the skin moves the tessellation as the posed CVs
+        move the surface under translations. A spline curve: a thin tube around it
+        (:meth:`SplineCurve.tube`), weighted the same way.
+
+        Returns
+        -------
+        mesh : Mesh
+        weights : (m, k) float64
+        """
+        W = self.weights()
+        if not is_parametric(self.model):
+            return self.mesh, W
+        tess = self.model.tessellation(resolution) if hasattr(self.model, "shape") else self.model.tube()
+        return tess.mesh, np.clip(tess.interpolate(W), 0.0, 1.0)
+
     def export_gltf(self, path: str | os.PathLike[str], *, posed: bool = False) -> None:
         """Write a skinned glTF 2.0 (.glb or .gltf): one joint per deformer, named after it.
 
+        On a parametric model the file holds the tessellated surface (a curve: a thin tube around
+        it), skinned by weights interpolated from the control points with the rational basis
+        (:meth:`skin_mesh`); the per-CV weights themselves go to npz, JSON or Maya.
         See :func:`falloff.engine.export.write_gltf`.
         """
         from .export import write_gltf
 
+        mesh, W = self.skin_mesh()
         write_gltf(
             path,
-            self.mesh,
-            self.weights(),
+            mesh,
+            W,
             self.names,
             self._joint_pivots(),
             self._joint_matrices() if posed else None,
@@ -1126,6 +1150,9 @@ class Rig:
 
     def export_weights(self, path: str | os.PathLike[str], format: str | None = None, **kwargs: Any) -> None:
         """Write the blended weight matrix: ".npz", ".json" or Maya deformerWeights ".xml".
+
+        One row per vertex, or per control point on a parametric model (C order: CV (i, j) of an
+        (nu, nv) net is row ``i * nv + j``, as Maya indexes a NURBS surface's ``cv[i][j]``).
 
         ``format`` ("npz", "json", "maya") overrides the file extension. Maya options:
         ``shape`` (shape node name), ``deformer`` (skinCluster name).

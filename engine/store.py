@@ -4,6 +4,7 @@ The patent keeps the model and its weights in a database; a ``.falloff`` file is
 
     meta(key TEXT PRIMARY KEY, value TEXT)        format = "falloff-project", schema_version, ...
     mesh(id = 0, name, n_vertices, n_faces, vertices BLOB, faces BLOB)
+    model(id = 0, spec TEXT)                       -- schema 2 only: a NURBS surface / spline curve
     rig(id = 0, blend TEXT)
     deformers(ord INTEGER PRIMARY KEY, name TEXT UNIQUE, spec TEXT,        -- Deformer.to_dict() JSON
               color TEXT, hidden INTEGER, locked INTEGER,
@@ -40,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import FalloffError, ProjectFileError
+from .store_model import PARAMETRIC_SCHEMA, model_spec, read_model, write_model
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -47,7 +49,8 @@ if TYPE_CHECKING:
 __all__ = ["FORMAT", "SCHEMA_VERSION", "open_rig", "project_info", "save_rig"]
 
 FORMAT = "falloff-project"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # the newest this version reads; 2 adds the parametric model (store_model.py)
+MESH_SCHEMA = 1  # what a mesh project is saved as, so older falloff versions still open it
 _SQLITE_MAGIC = b"SQLite format 3\x00"
 _MAX_ELEMENTS = 1 << 31  # per array; larger declared sizes are refused before anything is allocated
 _MAX_SPEC = 1 << 28  # bytes of one deformer's JSON
@@ -221,6 +224,8 @@ def save_rig(
     raw = rig.raw_weights()
     blended = rig.weights()
     mesh = rig.mesh
+    spec_model = model_spec(rig)  # None for a mesh: the file stays schema 1
+    faces = np.zeros((0, 3), dtype=np.int64) if spec_model is not None else mesh.faces
     rows = []
     for j, d in enumerate(rig.deformers):
         spec = json.dumps(d.to_dict(), allow_nan=False, separators=(",", ":"))
@@ -264,7 +269,7 @@ def save_rig(
                     "INSERT INTO meta VALUES (?, ?)",
                     [
                         ("format", FORMAT),
-                        ("schema_version", str(SCHEMA_VERSION)),
+                        ("schema_version", str(PARAMETRIC_SCHEMA if spec_model is not None else MESH_SCHEMA)),
                         ("falloff_version", version),
                         ("saved_at", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
                     ],
@@ -274,11 +279,13 @@ def save_rig(
                     (
                         str(mesh.name),
                         int(mesh.n_vertices),
-                        int(mesh.n_faces),
+                        len(faces),
                         _blob(mesh.vertices, "<f8"),
-                        _blob(mesh.faces, "<i8"),
+                        _blob(faces, "<i8"),
                     ),
                 )
+                if spec_model is not None:
+                    write_model(con, spec_model)
                 con.execute("INSERT INTO rig VALUES (0, ?)", (rig.blend,))
                 con.executemany("INSERT INTO deformers VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
                 con.execute(
@@ -465,15 +472,16 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
     name = _text(name, "the mesh name", path)
     vertices = _array(vblob, "<f8", (nv, 3), "the mesh vertices", path)
     faces = _array(fblob, "<i8", (nf, 3), "the mesh faces", path)
+    model = read_model(con, path, vertices, nf)
     try:
         import warnings
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the mesh was checked (and warned about) when first loaded
-            mesh = Mesh(vertices, faces, name=name)
+            mesh = Mesh(vertices, faces, name=name) if model is None else model.net
     except FalloffError as exc:
         raise ProjectFileError(f"{path}: the stored mesh is invalid ({exc})") from None
-    if mesh.n_vertices != nv or mesh.n_faces != nf:
+    if model is None and (mesh.n_vertices != nv or mesh.n_faces != nf):
         raise ProjectFileError(f"{path}: the stored mesh does not match its declared size")
     (blend,) = _one(con, "SELECT blend FROM rig", "rig", path)
     blend = _text(blend, "the blend mode", path)
@@ -481,7 +489,7 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
 
     if blend not in BLEND_MODES:
         raise ProjectFileError(f"{path}: unknown blend mode {blend!r}; the file is damaged or newer")
-    rig = Rig(mesh, blend=blend)
+    rig = Rig(mesh if model is None else model, blend=blend)
     query = "SELECT ord, name, spec, color, hidden, locked, fingerprint, n_weights, weights FROM deformers ORDER BY ord"
     seeds = []
     with rig._paused_history(), rig.transaction("open"):  # one step, not one capture of all per add

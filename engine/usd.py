@@ -36,14 +36,15 @@ def _usd_name(name: str, used: set[str]) -> str:
 def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
     """A UsdSkel ``.usda``: the rest mesh, a skeleton (root + one joint per deformer) and skinning.
 
+    On a NURBS surface or spline curve the mesh is :meth:`Rig.skin_mesh`'s tessellation (or tube).
+
     Joint indices and weights are the same top-4 influences as the glTF skin (rest weight on
     joint 0, :func:`falloff.engine.export.skin_influences`); joints sit at the deformers'
     pivots. Written as text (no ``pxr`` needed), atomically.
     """
     from .export import ROOT_JOINT, skin_influences
 
-    mesh = rig.mesh
-    w = rig.weights()
+    mesh, w = rig.skin_mesh()  # a parametric model: its tessellation, CV weights interpolated
     joints, top = skin_influences(w, 4)
     used: set[str] = set()
     root = _usd_name(ROOT_JOINT, used)

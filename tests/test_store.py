@@ -107,14 +107,14 @@ def test_saved_weights_are_raw_float64_blobs(saved):
         assert (rows, cols) == rig.weights().shape
         assert np.frombuffer(blob, "<f8").reshape(rows, cols).tobytes() == rig.weights().tobytes()
         meta = dict(con.execute("SELECT key, value FROM meta"))
-        assert meta["format"] == "falloff-project" and meta["schema_version"] == str(store.SCHEMA_VERSION)
+        assert meta["format"] == "falloff-project" and meta["schema_version"] == str(store.MESH_SCHEMA)
         specs = [json.loads(s) for (s,) in con.execute("SELECT spec FROM deformers ORDER BY ord")]
         assert [s["name"] for s in specs] == rig.names
     finally:
         con.close()
     w, names = store.read_blended(path)
     assert names == rig.names and w.tobytes() == rig.weights().tobytes()
-    assert store.project_info(path)["schema_version"] == store.SCHEMA_VERSION
+    assert store.project_info(path)["schema_version"] == store.MESH_SCHEMA  # older falloff opens it
 
 
 def test_resave_and_edit_after_open(saved, tmp_path):
@@ -378,7 +378,7 @@ BAD_FILES = {
     "schema page garbage": (_bytes(_corrupt_schema_page), "damaged|not a falloff"),
     "other sqlite": (_other_sqlite, "not a falloff project"),
     "other format": (_sql("UPDATE meta SET value = 'spreadsheet' WHERE key = 'format'"), "not a falloff project"),
-    "newer schema": (_sql("UPDATE meta SET value = '2' WHERE key = 'schema_version'"), "newer falloff"),
+    "newer schema": (_sql("UPDATE meta SET value = '3' WHERE key = 'schema_version'"), "newer falloff"),
     "schema not a number": (_sql("UPDATE meta SET value = 'two' WHERE key = 'schema_version'"), "not a number"),
     "missing table": (_sql("DROP TABLE blended"), "lacks the blended"),
     "view": (_view_instead_of_table, "lacks the deformers"),
