@@ -11,9 +11,11 @@ import pygltflib
 import pytest
 from falloff.engine import Deformer, Mesh, NurbsSurface, ProjectFileError, Rig, SplineCurve, Warp
 from falloff.engine.bake import bake
+from falloff.engine.cli import main
 from falloff.engine.controls import MatrixControl
 from falloff.engine.export import read_json, read_maya, read_npz
 from falloff.engine.store import project_info
+from pxr import Usd, UsdGeom
 
 from .nurbs_geometry import circle_arc_curve, half_cylinder
 from .test_export import _decode, validate
@@ -154,8 +156,6 @@ def test_bake_accepts_parametric_projects(tmp_path):
     w, names = read_npz(out / "hood.npz", n_vertices=rig.model.n_points)
     np.testing.assert_allclose(w, rig.weights(), atol=1e-12)
     assert len(_skin(out / "hood.glb")[0]) == rig.model.tessellation(8).mesh.n_vertices
-    from pxr import Usd, UsdGeom  # the USD library reads the bake's UsdSkel file
-
     stage = Usd.Stage.Open(str(out / "hood.usda"))
     meshes = [UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
     assert len(meshes) == 1 and len(meshes[0].GetPointsAttr().Get()) == rig.model.tessellation(8).mesh.n_vertices
@@ -174,3 +174,12 @@ def test_bake_accepts_parametric_projects(tmp_path):
     (r,) = bake([str(tmp_path / "rail.falloff")], out, "npz", mode="serial", target_mesh=str(target), force=True)
     assert r.status == "failed" and "target mesh applies to mesh projects" in r.error
     assert isinstance(Rig.open(tmp_path / "rail.falloff").model, SplineCurve)
+
+
+def test_the_cli_bakes_a_parametric_project(tmp_path):
+    rig = _surface_rig()
+    rig.save(tmp_path / "hood.falloff")
+    assert main(["bake", str(tmp_path / "hood.falloff"), "--out", str(tmp_path / "o"), "-q", "-f", "npz,gltf",
+                 "-j", "1"]) == 0
+    w, _ = read_npz(tmp_path / "o" / "hood.npz", n_vertices=rig.model.n_points)
+    np.testing.assert_allclose(w, rig.weights(), atol=1e-12)
