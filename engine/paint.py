@@ -432,6 +432,10 @@ def to_rest(rest: Mesh, shown: Any, face: int, point: Any) -> np.ndarray:
 
 def ray_hits(mesh: Mesh, origin: Any, direction: Any, max_hits: int = 64) -> np.ndarray:
     """Distances along a ray to each surface crossing, sorted, (k,) float64 (open3d ray casting)."""
+    return _ray_crossings(mesh, origin, direction, max_hits)[0]
+
+
+def _ray_crossings(mesh: Mesh, origin: Any, direction: Any, max_hits: int) -> tuple[np.ndarray, np.ndarray]:
     from .mesh import import_open3d
 
     o3d = import_open3d()
@@ -440,17 +444,28 @@ def ray_hits(mesh: Mesh, origin: Any, direction: Any, max_hits: int = 64) -> np.
     d = d / np.linalg.norm(d)
     scene = S._raycasting_scene(mesh, o3d)
     eps = 1e-6 * float(mesh.scale or 1.0)
-    out: list[float] = []
+    ts: list[float] = []
+    faces: list[int] = []
     start = 0.0
     for _ in range(max_hits):  # step past each hit and cast again: every crossing, front to back
         ray = np.r_[o + d * start, d][None, :].astype(np.float32)
-        t = float(scene.cast_rays(o3d.core.Tensor(ray))["t_hit"].numpy()[0])
+        ans = scene.cast_rays(o3d.core.Tensor(ray))
+        t = float(ans["t_hit"].numpy()[0])
         if not np.isfinite(t):
             break
         start += t
-        out.append(start)
+        ts.append(start)
+        faces.append(int(ans["primitive_ids"].numpy()[0]))
         start += eps
-    return np.asarray(out)
+    return np.asarray(ts), np.asarray(faces, dtype=np.int64)
+
+
+def limb_hits(mesh: Mesh, vp: Any, ndc: Any) -> list[tuple[int, np.ndarray]]:
+    """Where the view ray through ``ndc`` enters the surface and where it next crosses it:
+    up to two ``(face, point)`` pairs, front first (none off the mesh)."""
+    origin, direction = view_ray(vp, ndc)
+    ts, faces = _ray_crossings(mesh, origin, direction, 2)
+    return [(int(f), origin + direction * t) for t, f in zip(ts, faces, strict=True)]
 
 
 def view_ray(vp: Any, ndc: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -469,9 +484,7 @@ def limb_center(mesh: Mesh, vp: Any, ndc: Any) -> np.ndarray | None:
     surface crossing behind it along the view ray (where the ray leaves the limb), as Maya's joint
     tool places a joint. An open surface with no crossing behind gives the front hit. None off the mesh.
     """
-    origin, direction = view_ray(vp, ndc)
-    t = ray_hits(mesh, origin, direction, max_hits=2)
-    if not len(t):
+    hits = limb_hits(mesh, vp, ndc)
+    if not hits:
         return None
-    back = t[1] if len(t) > 1 else t[0]
-    return origin + direction * (0.5 * (t[0] + back))
+    return 0.5 * (hits[0][1] + hits[-1][1])

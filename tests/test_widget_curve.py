@@ -24,7 +24,9 @@ def test_presets_and_points():
     calls, cb = recorder()
     ed = WarpCurveEditor(on_change=cb)
     assert ed.warp() == Warp.cubic() and not ed.editable
-    assert len(ed.handles.x) == 0  # no draggable points on the cubic
+    # the cubic shows draggable points on the curve too
+    np.testing.assert_allclose(ed.handles.x, [0, 0.25, 0.5, 0.75, 1])
+    np.testing.assert_allclose(ed.handles.y, Warp.cubic()(np.array([0, 0.25, 0.5, 0.75, 1])))
     ed.preset.value = "bspline"  # what clicking the preset button does
     assert calls[-1] == (Warp.bspline(Warp.default_points("bspline")), True)
     assert ed.editable and len(ed.handles.x) == 4
@@ -80,3 +82,27 @@ def test_set_warp_shows_without_notifying():
     assert calls == [] and ed.warp() == w and ed.preset.value == "custom"
     ed.set_enabled(False)
     assert ed.preset.disabled and not ed.handles.enable_move
+
+
+def test_dragging_a_cubic_point_makes_it_custom_through_its_points():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)
+    x, y = np.array(ed.handles.x), np.array(ed.handles.y)
+    y[1] = 0.4  # the cubic's point at 0.25 (0.15625) dragged up
+    with ed.handles.hold_sync():
+        ed.handles.x, ed.handles.y = x, y
+    assert ed.kind == "custom" and ed.preset.value == "custom"
+    cubic = Warp.cubic()(np.array([0, 0.25, 0.5, 0.75, 1]))
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.4, cubic[2], cubic[3], 1])
+    assert calls[-1][0] == Warp.custom(ed.points) and calls[-1][1] is False
+
+
+def test_custom_stays_monotone_a_dragged_point_pushes_its_neighbours():
+    ed = WarpCurveEditor()
+    ed.set_preset("custom")  # y = 0, 0.1, 0.5, 0.9, 1
+    ed.drag_point(1, 0.25, 0.7)
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.7, 0.7, 0.9, 1])
+    ed.drag_point(3, 0.75, 0.2)
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.2, 0.2, 0.2, 1])
+    grid = np.linspace(0, 1, 201)
+    assert np.all(np.diff(ed.warp()(grid)) >= -1e-12)

@@ -20,6 +20,8 @@ FOCAL_INFERRED = (0.97, 0.58, 0.52)
 UNAFFECTED_INFERRED = (0.62, 0.60, 0.52)
 #: Selection preview (a stroke in progress) and the "weights" ramp ends (0 lightest, 1 darkest).
 PREVIEW = (0.20, 0.55, 0.95)
+#: Vertices with a weight correction (an offset or override) in the weights display: a teal tint.
+CORRECTED = (0.05, 0.62, 0.56)
 LIGHT = (0.96, 0.96, 0.95)
 DARK = (0.08, 0.08, 0.10)
 
@@ -72,10 +74,17 @@ def regions_colors(
     return out
 
 
-def weights_colors(w: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:
-    """Gray ramp: weight 0 lightest (:data:`LIGHT`), weight 1 darkest (:data:`DARK`)."""
+def weights_colors(w: np.ndarray, preview: np.ndarray | None = None, corrected: np.ndarray | None = None) -> np.ndarray:
+    """Gray ramp: weight 0 lightest (:data:`LIGHT`), weight 1 darkest (:data:`DARK`).
+
+    ``corrected`` ((n,) bool) marks vertices with a weight correction: their gray is mixed half
+    with :data:`CORRECTED`, so the weight still reads and the corrected area stands out.
+    """
     w = np.clip(np.nan_to_num(np.asarray(w, dtype=np.float64), nan=0.0), 0.0, 1.0)[:, None]
     out = ((1.0 - w) * np.asarray(LIGHT) + w * np.asarray(DARK)).astype(np.float32)
+    if corrected is not None:
+        c = np.asarray(corrected, dtype=bool)
+        out[c] = 0.5 * out[c] + 0.5 * np.asarray(CORRECTED, dtype=np.float32)
     if preview is not None:
         p = np.asarray(preview, dtype=bool)
         out[p] = 0.4 * out[p] + 0.6 * np.asarray(PREVIEW, dtype=np.float32)
@@ -158,7 +167,7 @@ def legend_html(display: str, names: Sequence[str] = (), colors: Sequence[str] =
         return (
             "<span style='margin-left:8px'>weight 0</span><span style='display:inline-block;width:120px;"
             f"height:10px;margin:0 6px;vertical-align:middle;border:1px solid #8888;"
-            f"background:linear-gradient(to right,{a},{b})'></span>1"
+            f"background:linear-gradient(to right,{a},{b})'></span>1" + _swatch(CORRECTED, "corrected")
         )
     hidden = list(hidden) or [False] * len(names)
     return "".join(_swatch(c, n) for n, c, h in zip(names, colors, hidden, strict=False) if not h)

@@ -1,7 +1,10 @@
 """The warp-curve editor: a bqplot chart of the warp over [0, 1] with draggable control points.
 
-Presets linear, cubic, B-spline and custom; the B-spline and custom curves have control points
-that the user drags (weights recompute live while dragging), adds (in the widest gap) and removes.
+Presets linear, cubic, B-spline and custom. Every preset shows draggable points: the B-spline's
+control polygon, the custom curve's points, and for linear and cubic five points on the curve;
+dragging one of those turns the curve into a custom one through them. Weights recompute live while
+dragging; points are added (in the widest gap) and removed. A custom curve stays monotone: a
+dragged point pushes its neighbours along, so the weight never falls while the raw weight rises.
 The editor holds the curve's *state* (kind and points); the curve itself is evaluated by
 :class:`falloff.engine.Warp`.
 """
@@ -20,13 +23,16 @@ PRESETS = (("Linear", "linear"), ("Cubic", "cubic"), ("B-spline", "bspline"), ("
 _EDITABLE = ("bspline", "custom")
 _MIN_GAP = 0.01  # keep control points at least this far apart in x
 _SAMPLES = 101
+#: Where linear and cubic curves show their (draggable) points.
+_PRESET_X = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 
 
-def sanitize_points(points: Any, kind: str) -> np.ndarray:
-    """Make dragged points a valid control polygon for ``kind``.
+def sanitize_points(points: Any, kind: str, moved: int | None = None) -> np.ndarray:
+    """Make dragged points a valid control polygon for ``kind``, (k, 2).
 
     End points keep x = 0 and x = 1; inner points keep their order with at least
-    ``_MIN_GAP`` between neighbours; all coordinates are clamped to [0, 1].
+    ``_MIN_GAP`` between neighbours; all coordinates are clamped to [0, 1]. A custom curve is kept
+    monotone: the point ``moved`` stays where it was put and pushes its neighbours up or down.
     """
     p = np.array(points, dtype=np.float64).reshape(-1, 2)
     p = np.clip(np.nan_to_num(p, nan=0.0), 0.0, 1.0)
@@ -37,6 +43,12 @@ def sanitize_points(points: Any, kind: str) -> np.ndarray:
             lo = p[i - 1, 0] + _MIN_GAP
             hi = 1.0 - _MIN_GAP * (n - 1 - i)
             p[i, 0] = min(max(p[i, 0], lo), hi)
+    if kind == "custom" and n >= 2:
+        if moved is not None and 0 <= moved < n:
+            y = p[moved, 1]
+            p[moved + 1 :, 1] = np.maximum(p[moved + 1 :, 1], y)
+            p[:moved, 1] = np.minimum(p[:moved, 1], y)
+        p[:, 1] = np.maximum.accumulate(p[:, 1])
     return p
 
 
@@ -91,7 +103,9 @@ class WarpCurveEditor:
         self.figure = bq.Figure(
             marks=[self.identity, self.polygon, self.line, self.handles],
             axes=[ax, ay],
-            fig_margin={"top": 12, "bottom": 42, "left": 52, "right": 14},
+            # room round the plot so the (0, 0) and (1, 1) handles are whole and can be grabbed
+            fig_margin={"top": 16, "bottom": 42, "left": 52, "right": 18},
+            display_toolbar=False,  # its buttons sat on the (1, 1) point
             layout=W.Layout(width="100%", height="250px"),
             min_aspect_ratio=0.6,
             max_aspect_ratio=2.0,
@@ -106,8 +120,8 @@ class WarpCurveEditor:
             tooltips=[
                 "W unchanged (the patent's preliminary weight)",
                 "Smooth ease 3W²−2W³: no crease at either boundary",
-                "B-spline through a draggable control polygon",
-                "Free curve through draggable points (monotone, no overshoot)",
+                "B-spline through a draggable control polygon; it may fall and rise again, and the weights with it",
+                "Free curve through draggable points, kept monotone: a dragged point pushes its neighbours",
             ],
             style={"button_width": "82px"},
             layout=W.Layout(margin="0 0 4px 0"),
@@ -143,8 +157,14 @@ class WarpCurveEditor:
     # ------------------------------------------------------------------ state
     @property
     def editable(self) -> bool:
-        """True when the curve has draggable points (B-spline and custom)."""
+        """True when the curve's own points are the handles (B-spline and custom)."""
         return self.kind in _EDITABLE
+
+    def handle_points(self) -> np.ndarray:
+        """The draggable points shown, (k, 2): the curve's own, or points on a linear / cubic curve."""
+        if self.editable:
+            return self.points
+        return np.c_[_PRESET_X, self.warp()(_PRESET_X)]
 
     def warp(self) -> Warp:
         """The curve as an engine :class:`Warp`."""
@@ -170,7 +190,7 @@ class WarpCurveEditor:
         self.preset.disabled = not enabled
         self.add_button.disabled = not enabled  # on linear / cubic it starts a custom curve
         self.remove_button.disabled = not (enabled and self.editable and len(self.points) > 2)
-        self.handles.enable_move = bool(enabled and self.editable)
+        self.handles.enable_move = bool(enabled)
 
     def set_preset(self, kind: str, notify: bool = True) -> None:
         """Switch to a preset curve with its default control points."""
@@ -215,12 +235,20 @@ class WarpCurveEditor:
 
     def drag_point(self, index: int, x: float, y: float, final: bool = True) -> None:
         """Move control point ``index`` (what a mouse drag does; also for scripts and tests)."""
+        self._make_editable()
         p = self.points.copy()
         p[index] = (x, y)
-        self.points = sanitize_points(p, self.kind)
+        self.points = sanitize_points(p, self.kind, moved=index)
         self.last_touched = index
         self._refresh()
         self._emit(final)
+
+    def _make_editable(self) -> None:
+        """A linear or cubic curve becomes a custom one through its shown points (a drag started)."""
+        if not self.editable:
+            self.points = self.handle_points()
+            self.kind = "custom"
+            self._sync_preset()
 
     # ------------------------------------------------------------------ view
     def _sync_preset(self) -> None:
@@ -243,10 +271,8 @@ class WarpCurveEditor:
             with self.line.hold_sync():
                 self.line.x, self.line.y = grid, y
             with self.handles.hold_sync():
-                if self.editable:
-                    self.handles.x, self.handles.y = self.points[:, 0], self.points[:, 1]
-                else:
-                    self.handles.x, self.handles.y = np.array([]), np.array([])
+                h = self.handle_points()
+                self.handles.x, self.handles.y = h[:, 0], h[:, 1]
             with self.polygon.hold_sync():
                 if self.kind == "bspline":
                     self.polygon.x, self.polygon.y = self.points[:, 0], self.points[:, 1]
@@ -271,19 +297,23 @@ class WarpCurveEditor:
             self.last_touched = int(idx)
 
     def _on_drag(self, change: dict) -> None:
-        if self._syncing or not self.editable:
+        if self._syncing:
             return
         x = np.asarray(self.handles.x, dtype=np.float64)
         y = np.asarray(self.handles.y, dtype=np.float64)
-        if x.shape != y.shape or len(x) != len(self.points):
+        shown = self.handle_points()
+        if x.shape != y.shape or len(x) != len(shown):
             return
         new = np.c_[x, y]
-        moved = np.flatnonzero(np.any(np.abs(new - self.points) > 1e-12, axis=1))
-        if moved.size:
-            self.last_touched = int(moved[0])
-        clean = sanitize_points(new, self.kind)
+        moved = np.flatnonzero(np.any(np.abs(new - shown) > 1e-12, axis=1))
+        if not moved.size:
+            return
+        converted = not self.editable
+        self._make_editable()
+        self.last_touched = int(moved[0])
+        clean = sanitize_points(new, self.kind, moved=self.last_touched)
         self.points = clean
-        if not np.allclose(clean, new):
+        if converted or not np.allclose(clean, new):
             self._refresh()
         else:
             grid = np.linspace(0.0, 1.0, _SAMPLES)

@@ -86,10 +86,10 @@ class DeformerPanel:
         self.blend = W.Dropdown(
             options=BLENDS,
             value="normalize",
-            description="Blend",
+            description="Combine",
             style=_LABEL,
             layout=W.Layout(width="260px"),
-            tooltip="How the deformers' weights combine (whole rig)",
+            tooltip="How the deformers' weights combine (whole rig); the Blend display shows them all",
         )
         self.metric.observe(lambda c: self._forward(editor.set_metric, c["new"]), names="value")
         self.max_weight.observe(lambda c: self._forward(editor.set_limits, c["new"], None), names="value")

@@ -86,6 +86,7 @@ class Viewport:
         self.normal_attr = p3.BufferAttribute(array=np.asarray(mesh.vertex_normals, dtype=np.float32))
         # colors travel as normalized bytes: a quarter of float32's size on every recolor
         self.last_colors = np.full((n, 3), 0.8, dtype=np.float32)
+        self.colors_sent = 0
         self.color_attr = p3.BufferAttribute(array=np.full((n, 3), 204, dtype=np.uint8), normalized=True)
         index = p3.BufferAttribute(array=np.asarray(mesh.faces, dtype=np.uint32).ravel())
         self.geometry = p3.BufferGeometry(
@@ -118,6 +119,13 @@ class Viewport:
             visible=False,
         )
 
+        # the vertex under the mouse (the hover readout's), drawn on top of the mesh
+        self.hover_marker = p3.Mesh(
+            geometry=p3.SphereBufferGeometry(radius=1.0, widthSegments=10, heightSegments=6),
+            material=p3.MeshBasicMaterial(color="#0b5cad", depthTest=False, transparent=True, opacity=0.9),
+            visible=False,
+            name="hover",
+        )
         # the active deformer's control in the deformed display (drawn on top of the mesh)
         self.control_marker = p3.Mesh(
             geometry=p3.OctahedronGeometry(radius=1.0),
@@ -139,10 +147,9 @@ class Viewport:
         key = p3.DirectionalLight(color="white", intensity=0.55, position=[0.5, 1.0, 1.0])
         # the screen plane: camera child, just beyond the near plane, covering the view
         d = self.near * 2.0
-        h = 2.0 * d * math.tan(math.radians(self.fov) / 2.0) * _PLANE_OVERSIZE
         self.plane_distance = d
         self.screen_plane = p3.Mesh(
-            geometry=p3.PlaneBufferGeometry(width=h * self.width / self.height, height=h),
+            geometry=self._plane_geometry(),
             material=p3.MeshBasicMaterial(visible=False, side="DoubleSide"),
             position=[0.0, 0.0, -d],
             name="screen",
@@ -159,7 +166,7 @@ class Viewport:
         # orbit controls first aim the camera at their default target (the origin) and the mesh was drawn
         # off-centre; with the pivot at the origin that first aim already frames it.
         self.content = p3.Group(
-            children=[self.surface, self.wireframe, self.marker, self.control_marker],
+            children=[self.surface, self.wireframe, self.marker, self.hover_marker, self.control_marker],
             position=(-self.center).tolist(),
         )
         self.scene = p3.Scene(
@@ -191,29 +198,60 @@ class Viewport:
         self.renderer.layout.height = f"{self.height + 2}px"
         self.reset_view()
 
+    def _plane_geometry(self) -> p3.PlaneBufferGeometry:
+        h = 2.0 * self.plane_distance * math.tan(math.radians(self.fov) / 2.0) * _PLANE_OVERSIZE
+        return p3.PlaneBufferGeometry(width=h * self.width / self.height, height=h)
+
+    def resize(self, width: int, height: int) -> None:
+        """Resize the canvas (the camera's aspect and the screen plane follow)."""
+        w, h = max(200, int(width)), max(160, int(height))
+        if (w, h) == (self.width, self.height):
+            return
+        self.width, self.height = w, h
+        self.camera.aspect = w / h
+        self.screen_plane.geometry = self._plane_geometry()
+        with self.renderer.hold_sync():
+            self.renderer.width, self.renderer.height = w, h
+        self.renderer.layout.width = f"{w + 2}px"
+        self.renderer.layout.height = f"{h + 2}px"
+
     # ------------------------------------------------------------------ camera
     def reset_view(self) -> None:
         """Frame the whole mesh, seen from the ``view`` direction with +Y up (+Z up seen from above)."""
         back = self.view
         up = np.array([0.0, 1.0, 0.0]) if abs(back[1]) < 0.99 else np.array([0.0, 0.0, -1.0])
+        self._look(back, up, self.mesh.vertices)
+
+    def frame(self, points: Any) -> None:
+        """Frame ``points`` ((k, 3), mesh coordinates) from the current view direction (the F key)."""
+        eye = np.asarray(self.camera.position, dtype=np.float64)
+        target = np.asarray(self.orbit.target, dtype=np.float64)
+        back = eye - target
+        if np.linalg.norm(back) == 0:
+            back = self.view
+        rot = _rotation_from_quat(self.camera.quaternion)
+        self._look(back / np.linalg.norm(back), rot[:, 1], np.asarray(points, dtype=np.float64))
+
+    def _look(self, back: np.ndarray, up: np.ndarray, points: np.ndarray) -> None:
         right = np.cross(up, back)
         right /= np.linalg.norm(right)
         up = np.cross(back, right)
-        lo, hi = self.mesh.vertices.min(axis=0), self.mesh.vertices.max(axis=0)
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        target = (lo + hi) / 2 - self.center  # world coordinates: the mesh's centre is the origin
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        rel = corners - self.center
+        rel = corners - (lo + hi) / 2
         t = math.tan(math.radians(self.fov) / 2.0)
         aspect = self.width / self.height
         # the distance at which every bounding-box corner is inside the frustum, with a margin
         depth = rel @ back
         need = np.maximum(np.abs(rel @ up) / t, np.abs(rel @ right) / (t * aspect)) * 1.12
-        dist = float(np.max(depth + need))
-        eye = back * dist  # world coordinates: the mesh's centre is the origin (see self.content)
+        dist = max(float(np.max(depth + need)), self.near * 4)
+        eye = target + back * dist
         with self.camera.hold_sync():
             self.camera.position = eye.tolist()
-            self.camera.quaternion = _quat_look(eye, np.zeros(3), up)
+            self.camera.quaternion = _quat_look(eye, target, up)
             self.camera.up = up.tolist()
-        self.orbit.target = [0.0, 0.0, 0.0]
+        self.orbit.target = target.tolist()
 
     def view_projection(self) -> np.ndarray:
         """The camera's projection @ view matrix for mesh coordinates (from the last synced camera pose)."""
@@ -238,11 +276,21 @@ class Viewport:
         return np.c_[(p[:, 0] + 1) * 0.5 * self.width, (1 - p[:, 1]) * 0.5 * self.height]
 
     # ------------------------------------------------------------------ drawing
-    def set_colors(self, rgb: np.ndarray) -> None:
-        """Recolor the mesh with (n, 3) RGB in [0, 1] (a whole new array: in-place edits do not sync)."""
+    def set_colors(self, rgb: np.ndarray) -> bool:
+        """Recolor the mesh with (n, 3) RGB in [0, 1] (a whole new array: in-place edits do not sync).
+
+        Colours travel as bytes (3 per vertex, a quarter of float32), and not at all when they did
+        not change (a dab that changed nothing, a redraw after a hidden deformer's edit). Returns
+        True when new colours were sent.
+        """
         rgb = np.asarray(rgb, dtype=np.float32)
         self.last_colors = rgb
-        self.color_attr.array = np.ascontiguousarray(np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8))
+        data = np.ascontiguousarray(np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8))
+        if np.array_equal(data, self.color_attr.array):
+            return False
+        self.color_attr.array = data
+        self.colors_sent += 1
+        return True
 
     def set_positions(self, positions: np.ndarray, normals: np.ndarray) -> None:
         """Move the vertices (deformed display) with matching normals, in one message."""
@@ -265,21 +313,46 @@ class Viewport:
         self.outline_attr.array = xyz.astype(np.float32)
         self.outline.visible = True
 
-    def show_marker(self, kind: str | None, center: Any = None, size: float = 1.0) -> None:
-        """Show the primitive marker ("sphere" or "box") at ``center`` (None hides it)."""
+    def show_marker(self, kind: str | None, center: Any = None, size: float = 1.0, locked: bool = False) -> None:
+        """Show the brush / primitive marker ("sphere" or "box") at ``center`` (None hides it).
+
+        ``locked``: the deformer cannot be painted; the marker turns a solid red.
+        """
         if kind is None:
-            self.marker.visible = False
+            if self.marker.visible:
+                self.marker.visible = False
             return
-        if kind == "box":
-            geo = p3.BoxBufferGeometry(width=2.0, height=2.0, depth=2.0)
-        else:
-            geo = p3.SphereBufferGeometry(radius=1.0, widthSegments=16, heightSegments=8)
-        if type(self.marker.geometry) is not type(geo):
-            self.marker.geometry = geo
+        self.set_marker_locked(locked)
+        want = p3.BoxBufferGeometry if kind == "box" else p3.SphereBufferGeometry
+        if type(self.marker.geometry) is not want:  # a new geometry widget only when the kind changes
+            if kind == "box":
+                self.marker.geometry = p3.BoxBufferGeometry(width=2.0, height=2.0, depth=2.0)
+            else:
+                self.marker.geometry = p3.SphereBufferGeometry(radius=1.0, widthSegments=16, heightSegments=8)
         with self.marker.hold_sync():
             self.marker.position = [float(c) for c in center]
             self.marker.scale = [float(size)] * 3
             self.marker.visible = True
+
+    def set_marker_locked(self, locked: bool) -> None:
+        """A solid red marker over a locked deformer, the usual faint wire sphere otherwise."""
+        color, opacity = ("#d00000", 0.55) if locked else ("#202020", 0.22)
+        if self.marker_material.color != color:
+            with self.marker_material.hold_sync():
+                self.marker_material.color = color
+                self.marker_material.opacity = opacity
+                self.marker_material.wireframe = not locked
+
+    def show_hover(self, position: Any | None) -> None:
+        """Highlight the hovered vertex (None hides the highlight)."""
+        if position is None:
+            if self.hover_marker.visible:
+                self.hover_marker.visible = False
+            return
+        with self.hover_marker.hold_sync():
+            self.hover_marker.position = [float(c) for c in position]
+            self.hover_marker.scale = [self.scale * 0.006] * 3
+            self.hover_marker.visible = True
 
     def show_control(self, position: Any | None) -> None:
         """Mark a control's current position (None hides the mark)."""
