@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 from scipy.interpolate import BSpline
+from scipy.spatial import cKDTree
 
 from . import bspline, rhino
 from .cvnet import ControlNet, grid_edges, path_marcher, polygon_edges
@@ -177,6 +178,49 @@ class _Parametric:
     def with_points(self, points: Any) -> Any:
         """The same model (degree, knots, rational weights) with new control points (n, 3)."""
         raise NotImplementedError
+
+    def greville_points(self) -> np.ndarray:
+        raise NotImplementedError
+
+    @cached_property
+    def _greville_tree(self) -> cKDTree:
+        return cKDTree(self.greville_points())
+
+    def nearest_cv(self, point: Any) -> int:
+        """The control point whose Greville point is nearest to ``point`` (a point picked on the model)."""
+        return int(self._greville_tree.query(np.asarray(point, dtype=np.float64).reshape(3))[1])
+
+    def cv_profile(self, point: Any, radius: float, *, softness: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+        """The control points under a soft brush at a point on the model, and how strongly it acts:
+        1 out to ``(1 - softness) * radius`` from their Greville point, then a smoothstep to 0 at
+        ``radius`` (the mesh brush's profile, :func:`falloff.engine.paint.brush_profile`).
+
+        Returns
+        -------
+        indices : (k,) int64
+        factor : (k,) float64 in (0, 1]
+        """
+        s = float(softness)
+        if not 0.0 <= s <= 1.0:
+            raise NurbsError(f"brush softness must lie in [0, 1], got {softness}")
+        p = np.asarray(point, dtype=np.float64).reshape(3)
+        idx = np.flatnonzero(self.cvs_near(p, radius))
+        d = np.linalg.norm(self.greville_points()[idx] - p, axis=1)
+        r = max(float(radius), 1e-300)
+        inner = (1.0 - s) * r
+        t = np.clip((d - inner) / max(r - inner, 1e-300), 0.0, 1.0)
+        f = 1.0 - t * t * (3.0 - 2.0 * t)
+        f[d <= inner] = 1.0
+        return idx.astype(np.int64), np.maximum(f, 1e-6)
+
+    def cvs_near(self, point: Any, radius: float) -> np.ndarray:
+        """(n,) bool: the control points whose Greville point lies within ``radius`` of ``point``
+        (straight line), and always the nearest one: what a brush dab on the model selects."""
+        p = np.asarray(point, dtype=np.float64).reshape(3)
+        out = np.zeros(self.n_points, dtype=bool)
+        out[self._greville_tree.query_ball_point(p, float(radius))] = True
+        out[self.nearest_cv(p)] = True
+        return out
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write an OpenNURBS ``.3dm`` file (Rhino's format) through rhino3dm."""

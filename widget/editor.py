@@ -20,7 +20,7 @@ from typing import Any
 import ipywidgets as W
 import numpy as np
 import traitlets as T
-from falloff.engine import ControlError, Deformer, FalloffError, Mesh, Rig, Warp
+from falloff.engine import ControlError, Deformer, FalloffError, Mesh, NurbsSurface, Rig, SplineCurve, Warp
 from falloff.engine import controls as CT
 from falloff.engine import paint as P
 from falloff.engine import selection as S
@@ -31,6 +31,7 @@ from .autosave import Autosave
 from .curve import WarpCurveEditor
 from .gestures import Gestures, SpanEdit
 from .keys import Keyboard, ResizeGrip
+from .netview import NetView
 from .panel import DeformerPanel
 from .pose import PosePanel
 from .scheduler import Coalescer
@@ -46,6 +47,10 @@ def _as_rig(model: Any) -> Rig:
     if isinstance(model, Rig):
         return model
     # a rig the editor makes itself anchors: with one deformer the remainder keeps the rest pose
+    if isinstance(model, NurbsSurface | SplineCurve):
+        return Rig(model, blend="anchor")
+    if isinstance(model, str | os.PathLike) and os.fspath(model).lower().endswith(".3dm"):
+        return Rig(model, blend="anchor")  # a Rhino file: its first surface (or curve), weighed on its CVs
     if isinstance(model, str | os.PathLike):
         bar = layout.OpeningBar(f"Opening {os.path.basename(os.fspath(model))}")
         try:
@@ -57,7 +62,10 @@ def _as_rig(model: Any) -> Rig:
     mesh = Mesh.coerce(model)
     if mesh is not None:
         return Rig(mesh, blend="anchor")
-    raise TypeError(f"WeightEditor needs a Rig, a Mesh or a mesh file path, got {type(model).__name__}")
+    raise TypeError(
+        "WeightEditor needs a Rig, a Mesh, a NurbsSurface, a SplineCurve or a mesh / .3dm file path, "
+        f"got {type(model).__name__}"
+    )
 
 
 class WeightEditor(W.VBox):
@@ -129,7 +137,11 @@ class WeightEditor(W.VBox):
             self.rig.add(Deformer("deformer1"))
             if fresh:  # the editor's starting deformer is not an edit to undo
                 self.rig.clear_history()
-        self.mesh = self.rig.mesh
+        self.mesh = self.rig.mesh  # what the weights live on: the mesh, or the model's control points
+        # A parametric model shows as its evaluated surface with the control net over it (netview.py).
+        self.net_view = NetView(self.rig) if self.rig.is_parametric else None
+        #: the triangle mesh drawn and picked at rest (the mesh itself, or the model's tessellation)
+        self.display_mesh = self.mesh if self.net_view is None else self.net_view.mesh
         self.active: str | None = self.rig.names[0] if len(self.rig) else None
         self.lock = threading.RLock()
         self.worker = Coalescer(on_error=self._show_error, lock=self.lock)
@@ -142,7 +154,9 @@ class WeightEditor(W.VBox):
         self._hover_vertex: int | None = None
         #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
         self.events: collections.deque = collections.deque(maxlen=400)
-        self.viewport = Viewport(self.mesh, width=width, height=height, antialias=antialias, view=view)
+        self.viewport = Viewport(self.display_mesh, width=width, height=height, antialias=antialias, view=view)
+        if self.net_view is not None:
+            self.net_view.attach(self.viewport)
         self.view = View(self)
         self.curve = WarpCurveEditor(on_change=self._on_warp_change)
         self.panel = DeformerPanel(self)
@@ -389,11 +403,15 @@ class WeightEditor(W.VBox):
             return 0
         r = float(self.radius.value)
         with self.lock:
+            nv = self.net_view
             if self.brush == "regions":
-                return self._apply(S.brush(self.mesh, point, r, face=face))
+                return self._apply(S.brush(self.mesh, point, r, face=face) if nv is None else nv.brush(point, r))
 
             def dab() -> int:
-                idx, f = P.brush_profile(self.mesh, point, r, face=face, softness=self.brush_softness)
+                if nv is not None:  # control points around the dab, by their Greville points
+                    idx, f = self.rig.model.cv_profile(point, r, softness=self.brush_softness)
+                else:
+                    idx, f = P.brush_profile(self.mesh, point, r, face=face, softness=self.brush_softness)
                 return P.weight_dab(
                     self.rig, self.active, self.brush, idx, f, value=self.brush_value,
                     strength=self.brush_strength, sign=-1.0 if self.op == "subtract" else 1.0, mirror=self.mirror(),
@@ -412,13 +430,20 @@ class WeightEditor(W.VBox):
     def select_marquee(self, corner_a: Any, corner_b: Any) -> int:
         """Apply a screen rectangle (NDC corners), visible vertices of the surface as displayed."""
         with self.lock:
-            sel = S.marquee(self.gestures.shown_mesh(), self.viewport.view_projection(), corner_a, corner_b)
+            if self.net_view is not None:  # CVs are drawn over the surface: every CV inside is seen
+                sel = S.marquee(self.net_view.shown_cvs(), self.viewport.view_projection(), corner_a, corner_b,
+                                visible_only=False)
+            else:
+                sel = S.marquee(self.gestures.shown_mesh(), self.viewport.view_projection(), corner_a, corner_b)
             return self._apply(sel, label="marquee selection")
 
     def select_lasso(self, polygon: Any) -> int:
         """Apply a screen polygon (NDC), visible vertices of the surface as displayed."""
         with self.lock:
-            sel = S.lasso(self.gestures.shown_mesh(), self.viewport.view_projection(), polygon)
+            if self.net_view is not None:
+                sel = S.lasso(self.net_view.shown_cvs(), self.viewport.view_projection(), polygon, visible_only=False)
+            else:
+                sel = S.lasso(self.gestures.shown_mesh(), self.viewport.view_projection(), polygon)
             return self._apply(sel, label="lasso selection")
 
     def _apply(self, sel: np.ndarray, label: str | None = None) -> int:
@@ -576,7 +601,10 @@ class WeightEditor(W.VBox):
         """Frame the active deformer's regions (the whole mesh when it has none), keeping the view direction."""
         d = self.rig[self.active] if self.active in self.rig else None
         idx = np.union1d(d.focal, d.falloff) if d is not None else np.zeros(0, np.int64)
-        pts = self.gestures._shown if self.gestures._shown is not None else self.mesh.vertices
+        if self.net_view is not None:
+            pts = self.net_view.shown_cvs().vertices
+        else:
+            pts = self.gestures._shown if self.gestures._shown is not None else self.mesh.vertices
         self.viewport.frame(pts[idx] if len(idx) >= 2 else pts)
 
     def wait(self, timeout: float = 60.0) -> bool:
@@ -653,18 +681,20 @@ class WeightEditor(W.VBox):
         if first:
             self._warm_up()
         rgb, positions = self.colors_for(self.display)
+        if self.net_view is not None:  # CV colours on the net; the surface carries them
+            rgb, positions = self.net_view.show(rgb, positions)
         vp = self.viewport
         self._show_control_marker(positions is not None or self.tool == "pivot")
         shown = self.gestures._shown
         if positions is not None:
-            normals = Mesh(positions, self.mesh.faces).vertex_normals
+            normals = Mesh(positions, self.display_mesh.faces).vertex_normals
             with vp.geometry.hold_sync():
                 vp.set_positions(positions, normals)
                 vp.set_colors(rgb)
             self.gestures.set_shown(positions)
         elif shown is not None:
             with vp.geometry.hold_sync():
-                vp.set_positions(self.mesh.vertices, self.mesh.vertex_normals)
+                vp.set_positions(self.display_mesh.vertices, self.display_mesh.vertex_normals)
                 vp.set_colors(rgb)
             self.gestures.set_shown(None)
         else:
@@ -677,8 +707,8 @@ class WeightEditor(W.VBox):
 
     def _warm_up(self) -> None:
         self._progress(0.0, "Preparing")
-        S.pick(self.mesh, self.viewport.view_projection(), [0.0, 0.0])  # builds the ray-casting scene
-        if self.mesh.n_faces:  # compiles the brush's distance front before the first dab
+        S.pick(self.display_mesh, self.viewport.view_projection(), [0.0, 0.0])  # builds the ray-casting scene
+        if self.net_view is None and self.mesh.n_faces:  # compiles the brush's distance front before the first dab
             S.brush(self.mesh, self.mesh.vertices[self.mesh.faces[0, 0]], 1e-9, face=0)
         self._progress(0.3)
         k = len(self.rig)
@@ -698,6 +728,14 @@ class WeightEditor(W.VBox):
 
     # ================================================================== hover readout
     def _hover(self, point: Any, face: int | None) -> None:
+        if self.net_view is not None:  # the CV whose Greville point is nearest, marked where it is drawn
+            shown = self.gestures._shown
+            rest = point if shown is None or face is None else P.to_rest(self.display_mesh, shown, face, point)
+            v = self.net_view.nearest(rest)
+            self._hover_vertex = v
+            self.viewport.show_hover(self.net_view.shown_cvs().vertices[v])
+            self._refresh_readout()
+            return
         mesh = self.gestures.shown_mesh()
         v = S.nearest_vertex(mesh, point, face)
         self._hover_vertex = v
@@ -752,7 +790,21 @@ class WeightEditor(W.VBox):
 
     def _pick(self, ndc: np.ndarray) -> tuple[int, np.ndarray] | None:
         """The rest surface under the mouse, ray cast in Python through the synced camera."""
-        return S.pick(self.mesh, self.viewport.view_projection(), ndc)
+        return S.pick(self.display_mesh, self.viewport.view_projection(), ndc)
+
+    def size_text(self) -> str:
+        """'n vertices, m faces', or what the parametric model is (for the title)."""
+        if self.net_view is None:
+            return f"{self.mesh.n_vertices:,} vertices, {self.mesh.n_faces:,} faces"
+        model = self.rig.model
+        if self.net_view.is_surface:
+            nu, nv = model.shape
+            return f"NURBS surface, {nu} x {nv} control points, degree {model.degree}"
+        return f"spline curve, {model.n_points} control points, degree {model.degree}"
+
+    def point_name(self, vertex: int) -> str:
+        """'vertex 12', or 'CV (3, 4)' on a parametric model (readout)."""
+        return f"vertex {vertex}" if self.net_view is None else self.net_view.label(vertex)
 
     def _update_status(self) -> None:
         if not hasattr(self, "status"):

@@ -115,20 +115,21 @@ class Gestures:
     def shown_mesh(self) -> Mesh:
         """The surface as displayed (the rest mesh unless deformed)."""
         if self._shown is None:
-            return self.ed.mesh
+            return self.ed.display_mesh
         if self._shown_mesh is None:
-            self._shown_mesh = Mesh(self._shown, self.ed.mesh.faces, name="shown")
+            self._shown_mesh = Mesh(self._shown, self.ed.display_mesh.faces, name="shown")
         return self._shown_mesh
 
     def pick(self, ndc: np.ndarray) -> tuple[int, np.ndarray, np.ndarray] | None:
         """The surface under the mouse: ``(face, rest point, displayed point)``, or None."""
         with self.ed.lock:
             mesh = self.shown_mesh()
-            hit = self.ed._pick(ndc) if mesh is self.ed.mesh else S.pick(mesh, self.ed.viewport.view_projection(), ndc)
+            rest_mesh = self.ed.display_mesh  # the mesh, or a parametric model's tessellation
+            hit = self.ed._pick(ndc) if mesh is rest_mesh else S.pick(mesh, self.ed.viewport.view_projection(), ndc)
             if hit is None:
                 return None
             face, shown = hit
-            rest = shown if self._shown is None else P.to_rest(self.ed.mesh, self._shown, face, shown)
+            rest = shown if self._shown is None else P.to_rest(rest_mesh, self._shown, face, shown)
             return face, np.asarray(rest, dtype=np.float64), np.asarray(shown, dtype=np.float64)
 
     # ------------------------------------------------------------------ pointer events

@@ -121,8 +121,7 @@ def build(ed: WeightEditor) -> list[W.Widget]:
     name = ed.mesh.name or "mesh"
     ed.title = W.HTML(
         f"{CSS}<span class='falloff-title'>falloff · Weight Editor</span>"
-        f"&nbsp;&nbsp;<span style='color:#666'>{name} — {ed.mesh.n_vertices:,} vertices, "
-        f"{ed.mesh.n_faces:,} faces</span>"
+        f"&nbsp;&nbsp;<span style='color:#666'>{name} — {ed.size_text()}</span>"
     )
     ed.mode_buttons = _toggles(
         (("Orbit", "orbit"), ("Paint", "paint")),

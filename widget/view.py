@@ -122,7 +122,7 @@ class View:
         try:
             r = self.readout_values(vertex)
         except FalloffError as exc:
-            return f"<span style='color:#a33'>vertex {vertex}: {exc}</span>"
+            return f"<span style='color:#a33'>{ed.point_name(vertex)}: {exc}</span>"
 
         def f(x: float) -> str:
             return "—" if not np.isfinite(x) else f"{x:.4g}"
@@ -130,7 +130,7 @@ class View:
         region = "focal" if r["raw"] >= 1 and r["d_focal"] == 0 else ("unaffected" if r["raw"] <= 0 else "falloff")
         corrected = P.corrected_mask(ed.rig[ed.active], ed.mesh.n_vertices)[vertex]
         return (
-            f"<b>vertex {r['vertex']}</b> ({region}{', corrected' if corrected else ''}) &nbsp; "
+            f"<b>{ed.point_name(r['vertex'])}</b> ({region}{', corrected' if corrected else ''}) &nbsp; "
             f"D_focal <b>{f(r['d_focal'])}</b> &nbsp; D_falloff <b>{f(r['d_falloff'])}</b> &nbsp; "
             f"raw W <b>{f(r['raw'])}</b> &nbsp; warped W <b>{f(r['warped'])}</b><br>"
             f"<span style='color:#666'>final weight {f(r['weight'])} &nbsp; blended {f(r['blended'])}"
@@ -170,7 +170,7 @@ class View:
                 parts.append(f"{tool} → {ed.target}" + ("" if ed.target == "erase" else f" ({ed.op})"))
         if ed.symmetry:
             parts.append(f"symmetry {ed.symmetry.upper()}")
-        parts.append(f"{ed.mesh.n_vertices:,} vertices")
+        parts.append(f"{ed.mesh.n_vertices:,} " + ("vertices" if ed.net_view is None else "control points"))
         if ed.active is not None:
             lock = " <span style='color:#c00'>(locked)</span>" if ed.active_locked() else ""
             parts.append(f"editing <b>{ed.active}</b>{lock}")
