@@ -17,9 +17,11 @@ import numpy as np
 import pythreejs as p3
 from falloff.engine import Mesh, NurbsSurface, Rig
 
-#: CV point size on screen, pixels.
-POINT_SIZE = 9.0
-HULL_COLOR = "#2b2b2b"
+#: CV point size on screen, pixels; each sits on a dark square this much larger (an outline that
+#: shows a light CV on a light surface).
+POINT_SIZE = 8.0
+OUTLINE = 3.0
+HULL_COLOR = "#1a1a1a"
 
 
 class NetView:
@@ -53,11 +55,17 @@ class NetView:
                                        depthTest=False, transparent=True),
             name="cvs",
         )
+        self.outline = p3.Points(
+            geometry=p3.BufferGeometry(attributes={"position": self.point_attr}),
+            material=p3.PointsMaterial(color=HULL_COLOR, size=POINT_SIZE + OUTLINE, sizeAttenuation=False,
+                                       depthTest=False, transparent=True),
+            name="cv-outlines",
+        )
         self._edges = np.asarray(rig.mesh.edges, dtype=np.int64)
         self.hull_attr = p3.BufferAttribute(array=self._segments(cvs))
         self.hull = p3.LineSegments(
             geometry=p3.BufferGeometry(attributes={"position": self.hull_attr}),
-            material=p3.LineBasicMaterial(color=HULL_COLOR, transparent=True, opacity=0.7, depthTest=False),
+            material=p3.LineBasicMaterial(color=HULL_COLOR, transparent=True, opacity=0.9, depthTest=False),
             name="hull",
         )
         #: the CV colours last drawn, (n, 3)
@@ -69,7 +77,7 @@ class NetView:
 
     def attach(self, viewport: Any) -> None:
         """Draw the control net in ``viewport`` (over the surface, in the mesh's coordinates)."""
-        viewport.content.children = (*viewport.content.children, self.hull, self.points)
+        viewport.content.children = (*viewport.content.children, self.hull, self.outline, self.points)
 
     def show(self, cv_rgb: np.ndarray, cv_positions: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """Colour the CVs (and move them, in the Deformed display); return the surface's colours
