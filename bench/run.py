@@ -6,6 +6,7 @@ With ``--write`` the tables replace the "Latest results" section of bench/README
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 from pathlib import Path
 
@@ -24,10 +25,12 @@ def main(argv: list[str] | None = None) -> int:
     flags = ["--smoke"] if args.smoke else []
     text = "## Distance fields\n\n" + bench_distance.main(flags)
     text += "\n## Weights updates\n\n" + bench_update.main(flags)
+    nurbs = subprocess.run([sys.executable, str(HERE / "bench_nurbs.py"), *flags], capture_output=True, text=True)
+    print(nurbs.stdout, nurbs.stderr, sep="\n")
+    if nurbs.returncode:
+        return nurbs.returncode
     bake = HERE / "bench_bake.py"
     if bake.exists():
-        import subprocess
-
         out = subprocess.run([sys.executable, str(bake), *flags], capture_output=True, text=True)
         print(out.stdout, out.stderr, sep="\n")
         if out.returncode:

@@ -4,7 +4,7 @@ The evaluator is :meth:`scipy.interpolate.BSpline.design_matrix` (de Boor's recu
 maintained with scipy): it returns the (m, n) matrix of basis values N_i(x) at m parameters, a
 sparse matrix with exactly ``degree + 1`` entries per row. Rational curves and surfaces are
 evaluated in homogeneous coordinates on top of it (:mod:`falloff.engine.nurbs`). It was chosen
-over geomdl and rhino3dm's ``PointAt`` by measurement (``bench/nurbs_eval.py``: the same points
+over geomdl and rhino3dm's ``PointAt`` by measurement (``bench/bench_nurbs.py``: the same points
 to 1e-15, and 2-3 orders of magnitude faster on a tessellation, because it is vectorized).
 
 Knot vectors are the full form of n + degree + 1 values (as scipy, geomdl and most textbooks

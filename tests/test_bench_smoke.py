@@ -15,7 +15,8 @@ def test_benchmarks_run_at_a_small_size():
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     for heading in ("One field from a cap boundary", "1. Edit -> weights", "1b. Accuracy",
-                    "2. The same", "3-5. Opening a mesh"):
+                    "2. The same", "3-5. Opening a mesh", "NURBS evaluation"):
         assert heading in out.stdout
-    for peer in ("potpourri3d heat", "libigl heat", "scipy Dijkstra", "pygeodesic exact"):
+    for peer in ("potpourri3d heat", "libigl heat", "scipy Dijkstra", "pygeodesic exact", "geomdl evaluate_list",
+                 "rhino3dm PointAt"):
         assert peer in out.stdout

@@ -5,7 +5,7 @@ same parameters, one process, one run. Prints seconds per evaluation of a 100 x 
 grid (the display tessellation of a 12-span surface at 8 quads per span is about this) and of
 200 scattered points, and the largest deviation from rhino3dm (OpenNURBS, Rhino's own code).
 
-    .venv/bin/python bench/nurbs_eval.py [--smoke]
+    .venv/bin/python bench/bench_nurbs.py [--smoke]
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def main(smoke: bool = False) -> None:
     geo = np.array(g.evaluate_list(pairs))
     rows.append(("geomdl evaluate_list", _best(lambda: g.evaluate_list(pairs), 1), np.abs(geo - ref).max()))
     rows.append(("rhino3dm PointAt loop", _best(lambda: rhino_points(pairs), rep), 0.0))
-    print(f"{n}x{n} rational bicubic, {grid}x{grid} = {grid * grid} points")
+    print(f"## NURBS evaluation\n\n{n}x{n} rational bicubic, {grid}x{grid} = {grid * grid} points")
     print("| evaluator | seconds | max deviation from rhino3dm |\n|---|---|---|")
     for name, sec, dev in rows:
         print(f"| {name} | {sec:.4f} | {dev:.1e} |")
