@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from falloff.engine import Deformer, NurbsSurface, RegionError, Rig, SplineCurve, Warp, distance_field
-from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl
+from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
 from geomdl import BSpline
 
 from .nurbs_geometry import circle_arc_curve, flat_plane, half_cylinder
@@ -149,6 +149,10 @@ def test_warps_limits_inference_corrections_and_blends_work_on_cvs():
     assert inf.regions.inferred_kinds == {"unaffected"}
     assert np.array_equal(np.flatnonzero(inf.regions.falloff_boundary), np.flatnonzero(row == 0))
     assert np.allclose(inf.weights[row == 0], 0.2) and np.allclose(inf.weights[row == 30], 0.2 + 0.8 * 0.5)
+    # no focal region: the CVs farthest from the falloff boundary stand in (claim 11)
+    nofocal = Deformer("nf", falloff=(row > 0) & (row < 60), warp=Warp.linear()).evaluate(flat)
+    assert nofocal.regions.inferred_kinds == {"focal"} and nofocal.regions.focal_boundary[row == 30].all()
+    assert np.allclose(nofocal.weights[row == 30], 1.0) and np.allclose(nofocal.weights[row == 15], 0.5, atol=1e-9)
     # corrections and the rig's explicit edits
     rig = Rig(srf, [lin, Deformer("c", focal=col <= 1, falloff=(col > 1) & (col <= 7), metric="edges")])
     rig.set_weights("a", [0, 1], 0.25)
@@ -170,7 +174,9 @@ def test_every_control_moves_the_cvs():
     lat.move_point((1, 1, 1), (0.0, 0.0, 1.0))
     curve = CurveControl([[0, 0, 0], [9, 9, 0]])
     curve.translate((0.0, 0.0, 0.5))
-    for ctl in (MatrixControl(pivot=srf.points.mean(axis=0)).rotate(20.0), lat, curve):
+    patch = NurbsSurface(srf.control_points[::3, ::3] - [0, 0, 0.5], degree=(3, 3)).tessellate(2)
+    surface = SurfaceControl(patch.vertices, patch.faces, patch.vertices + [0.0, 0.3, 0.2])  # the patch moved
+    for ctl in (MatrixControl(pivot=srf.points.mean(axis=0)).rotate(20.0), lat, curve, surface):
         rig = Rig(srf, [Deformer("d", focal=focal, falloff=falloff, control=ctl)], blend="anchor")
         moved = rig.deform()
         w = rig.weights()[:, 0]
