@@ -5,7 +5,8 @@ a dense **target mesh** its regions are transferred to (:mod:`falloff.engine.tra
 item opens the project, recomputes every deformer's weights and the blend from the regions (the
 weights stored in the project are not trusted), and writes the chosen exports into the output
 folder as ``NAME.glb`` (glTF skin), ``NAME.npz``, ``NAME.xml`` (Maya deformerWeights),
-``NAME.json`` and ``NAME.usda`` (UsdSkel), then a manifest ``NAME.bake.json``.
+``NAME.json`` and ``NAME.usda`` (UsdSkel), then a manifest ``.falloff-manifests/NAME.bake.json``
+(a folder of its own, so no output name can be a manifest's).
 
 Resume
     The manifest holds the item's **content key**: a SHA-256 of the mesh arrays, the blend mode,
@@ -49,15 +50,17 @@ import hashlib
 import json
 import os
 import sys
-import tempfile
 import time
+import unicodedata
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from .errors import FalloffError
+from ._files import atomic_write, glob_files, open_regular, read_regular, temp_files
+from .errors import MAX_MESSAGE, ExportError, FalloffError, MeshFileError, clip
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -85,6 +88,9 @@ BAKE_VERSION = 1
 EXTENSIONS = {"gltf": ".glb", "npz": ".npz", "maya": ".xml", "json": ".json", "usd": ".usda"}
 FORMATS = tuple(EXTENSIONS)
 MANIFEST = ".bake.json"
+#: Folder of the manifests inside the output folder: a namespace of their own, so that no output
+#: (``a.bake.falloff`` gives ``a.bake.json``) can be another item's manifest.
+MANIFESTS = ".falloff-manifests"
 STAGING = ".falloff-bake"
 DEFAULT_SPLIT_VERTICES = 500_000
 
@@ -132,7 +138,7 @@ class BakeItem:
 
     @property
     def manifest(self) -> str:
-        return os.path.join(self.out_dir, self.name + MANIFEST)
+        return os.path.join(self.out_dir, MANIFESTS, self.name + MANIFEST)
 
 
 @dataclass
@@ -203,7 +209,12 @@ def parse_formats(formats: str | Iterable[str]) -> tuple[str, ...]:
 
 
 def expand_projects(patterns: Iterable[str | os.PathLike[str]]) -> tuple[list[str], list[str]]:
-    """Expand paths and globs (``**`` recurses) in order, without repeats.
+    """Expand paths and globs (``**`` recurses) in order, each project file once.
+
+    A path that exists is taken literally, even if it looks like a glob (``shot[v2].falloff``);
+    anything else with ``*``, ``?`` or ``[`` is a glob. Globs follow symlinked folders but never
+    enter one real folder twice, so a symlink loop neither repeats a project nor runs on; two
+    paths to one file (a link, a repeated pattern) give one item.
 
     Returns
     -------
@@ -218,18 +229,24 @@ def expand_projects(patterns: Iterable[str | os.PathLike[str]]) -> tuple[list[st
     seen: set[str] = set()
     for pat in patterns:
         s = os.fspath(pat)
-        if glob.has_magic(s):
-            hits = sorted(h for h in glob.glob(s, recursive=True) if os.path.isfile(h))
+        if os.path.lexists(s) or not glob.has_magic(s):
+            hits = [s]
+        else:
+            hits = glob_files(s)
             if not hits:
                 unmatched.append(s)
-        else:
-            hits = [s]
         for h in hits:
             a = os.path.abspath(h)
-            if a not in seen:
-                seen.add(a)
+            real = os.path.realpath(a)
+            if real not in seen:
+                seen.add(real)
                 paths.append(a)
     return paths, unmatched
+
+
+def _name_key(name: str) -> str:
+    """Names that one file system may take for the same file (case, Unicode normal form) share a key."""
+    return unicodedata.normalize("NFC", name).casefold()
 
 
 def plan(
@@ -242,8 +259,10 @@ def plan(
 ) -> list[BakeItem]:
     """Items for already-expanded project paths.
 
-    Output names are the project stems; stems shared by several projects get a short hash of
-    the project's full path appended, so no two items write the same files.
+    Output names are the project stems; stems shared by several projects (ignoring case and
+    Unicode normal form, as macOS and Windows file systems do) get a short hash of the project's
+    full path appended, so no two items write the same files. Manifests live in their own folder
+    (:data:`MANIFESTS`), so no output can be another item's manifest.
     ``target_mesh`` may hold ``{stem}``: it is filled in per project
     (``"dense/{stem}.obj"``); otherwise every project transfers to the same mesh.
     """
@@ -251,11 +270,18 @@ def plan(
     out = os.path.abspath(os.fspath(out_dir))
     paths = [os.path.abspath(os.fspath(p)) for p in projects]
     stems = [os.path.splitext(os.path.basename(p))[0] or "project" for p in paths]
+    shared = Counter(_name_key(s) for s in stems)
+    taken: set[str] = set()
     items = []
     for p, stem in zip(paths, stems, strict=True):
         name = stem
-        if stems.count(stem) > 1:
-            name = f"{stem}-{hashlib.sha1(p.encode()).hexdigest()[:8]}"
+        if shared[_name_key(stem)] > 1:
+            name = f"{stem}-{hashlib.sha1(p.encode('utf-8', 'surrogateescape')).hexdigest()[:8]}"
+        k = 0
+        while _name_key(name) in taken:  # a stem that happens to equal another's hashed name
+            k += 1
+            name = f"{stem}-{hashlib.sha1(f'{p}|{k}'.encode('utf-8', 'surrogateescape')).hexdigest()[:8]}"
+        taken.add(_name_key(name))
         tm = None
         if target_mesh is not None:
             tm = os.fspath(target_mesh)
@@ -278,12 +304,12 @@ def _mesh_digest(h: Any, vertices: np.ndarray, faces: np.ndarray) -> None:
 
 def _file_digest(path: str) -> str:
     h = hashlib.sha256()
-    try:
-        with open(path, "rb") as f:
+    with open_regular(path, "mesh file", MeshFileError) as f:  # a FIFO fails here, never blocks
+        try:
             for chunk in iter(lambda: f.read(1 << 20), b""):
                 h.update(chunk)
-    except OSError as exc:
-        raise FalloffError(f"cannot read the target mesh {path}: {exc.strerror}") from None
+        except OSError as exc:
+            raise MeshFileError(f"cannot read the target mesh {clip(path)}: {exc.strerror}") from None
     return h.hexdigest()
 
 
@@ -320,44 +346,19 @@ def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = No
 # ----------------------------------------------------------------------------- outputs
 
 
-@functools.cache
-def _umask() -> int:
-    mask = os.umask(0o022)  # the only way to read it; done once per process
-    os.umask(mask)
-    return mask
-
-
-def _readable(tmp: str, path: str) -> None:
-    """Give a ``mkstemp`` file (0600) the mode of the file it replaces, else 0666 less the umask."""
-    try:
-        mode = os.stat(path).st_mode & 0o7777
-    except OSError:
-        mode = 0o666 & ~_umask()
-    with contextlib.suppress(OSError):
-        os.chmod(tmp, mode)
-
-
 def _atomic_bytes(path: str, data: bytes) -> None:
-    folder = os.path.dirname(path)
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        _readable(tmp, path)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, data, ExportError)
+
+
+_MAX_MANIFEST = 1 << 26  # bytes
 
 
 def _read_manifest(item: BakeItem) -> dict[str, Any] | None:
+    """The item's manifest, or None when missing or damaged in any way (the item is then redone)."""
     try:
-        with open(item.manifest, encoding="utf-8") as f:
-            m = json.load(f)
-    except (OSError, ValueError):
+        data = read_regular(item.manifest, "manifest", FalloffError, _MAX_MANIFEST)
+        m = json.loads(data.decode("utf-8"))
+    except (FalloffError, OSError, ValueError, RecursionError):  # '[' * 100000 nests too deep
         return None
     return m if isinstance(m, dict) else None
 
@@ -400,6 +401,7 @@ def _write_manifest(item: BakeItem, key: str, rig: Rig, seconds: float) -> None:
         "seconds": round(seconds, 4),
         "baked_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
+    os.makedirs(os.path.dirname(item.manifest), exist_ok=True)
     _atomic_bytes(item.manifest, (json.dumps(doc, indent=1) + "\n").encode())
 
 
@@ -411,8 +413,7 @@ def _remove_stale_temps(item: BakeItem) -> None:
     concurrent bake's file being written is never touched)."""
     now = time.time()
     for path in [*(item.output(f) for f in item.formats), item.manifest]:
-        pattern = os.path.join(item.out_dir, glob.escape("." + os.path.basename(path)) + ".*.tmp")
-        for tmp in glob.glob(pattern):
+        for tmp in temp_files(path):
             with contextlib.suppress(OSError):
                 if now - os.path.getmtime(tmp) > STALE_TEMP_SECONDS:
                     os.unlink(tmp)
@@ -486,7 +487,11 @@ def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
 
 
 def _failed(item: BakeItem, exc: BaseException, t0: float) -> BakeResult:
-    msg = str(exc) or repr(exc)
+    try:
+        msg = str(exc) or repr(exc)
+    except Exception:  # an exception whose message cannot be made
+        msg = "(no message)"
+    msg = clip(msg, MAX_MESSAGE)  # a 50 MB value quoted in a message must not reach the summary
     return BakeResult(item.project, item.name, "failed", error=f"{type(exc).__name__}: {msg}", seconds=_since(t0))
 
 

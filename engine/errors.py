@@ -7,9 +7,41 @@ generic Python errors keeps working.
 
 from __future__ import annotations
 
+#: Longest message a FalloffError carries; longer ones (a 50 MB name quoted back) are cut in the middle.
+MAX_MESSAGE = 2000
+
+
+def clip(value: object, limit: int = 200) -> str:
+    """``str(value)`` cut in the middle to at most about ``limit`` characters, saying how long it was.
+
+    For repeating user values (names, paths, fields of a file) in messages: a 50 MB field must
+    not make a 50 MB message.
+    """
+    s = value if isinstance(value, str) else str(value)
+    if len(s) <= limit:
+        return s
+    keep = max(limit // 2 - 10, 8)
+    return f"{s[:keep]}...[{len(s)} characters]...{s[-keep:]}"
+
+
+def qclip(value: object, limit: int = 200) -> str:
+    """``repr(value)`` cut like :func:`clip` (for quoting a bad value)."""
+    try:
+        r = repr(value) if not isinstance(value, str) or len(value) <= 4 * limit else repr(value[: 4 * limit])
+    except Exception:  # a hostile __repr__
+        r = f"<{type(value).__name__}>"
+    if isinstance(value, str) and len(value) > 4 * limit:
+        r = f"{r[:-1]}...[{len(value)} characters]'"
+    return clip(r, limit)
+
 
 class FalloffError(Exception):
-    """Base class of every error falloff raises on purpose."""
+    """Base class of every error falloff raises on purpose (its message is at most ``MAX_MESSAGE`` long)."""
+
+    def __init__(self, *args: object) -> None:
+        if args and isinstance(args[0], str) and len(args[0]) > MAX_MESSAGE:
+            args = (clip(args[0], MAX_MESSAGE), *args[1:])
+        super().__init__(*args)
 
 
 class MeshError(FalloffError, ValueError):

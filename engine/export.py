@@ -15,25 +15,25 @@ top 4 influences, renormalized to sum to 1.
 from __future__ import annotations
 
 import base64
-import functools
+import binascii
 import json
 import os
 import re
-import tempfile
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .errors import ExportError, ProjectFileError
+from ._files import atomic_write, check_regular, file_mode, read_regular
+from .errors import ExportError, ProjectFileError, qclip
 
 if TYPE_CHECKING:
     from .mesh import Mesh
 
 __all__ = [
     "ROOT_JOINT",
+    "file_mode",
     "read_gltf_weights",
     "read_json",
     "read_maya",
@@ -51,49 +51,23 @@ ROOT_JOINT = "falloff_root"
 JSON_FORMAT = "falloff-weights"
 JSON_VERSION = 1
 _MAX_READ = 2**31  # bytes: refuse to read weight files larger than this
+_MAX_CELLS = 2**28  # weights in one matrix read from a file (2 GiB of float64)
 
 
 # ------------------------------------------------------------------------------- helpers
 
 
 def _atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    except OSError as exc:
-        raise ExportError(f"cannot write {path}: {exc.strerror}; check the folder exists and is writable") from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, file_mode(path))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write(path, data, ExportError)
 
 
-def file_mode(path: str | os.PathLike[str]) -> int:
-    """Permissions for a file about to replace ``path``: the old file's, else 0666 less the umask.
-
-    (``tempfile.mkstemp`` creates files readable by their owner only.)
-    """
-    try:
-        return os.stat(path).st_mode & 0o7777
-    except OSError:
-        return 0o666 & ~_umask()
-
-
-@functools.lru_cache(maxsize=1)
-def _umask() -> int:
-    mask = os.umask(0o022)  # reading it means setting it: done once per process
-    os.umask(mask)
-    return mask
+def _check_cells(n: int, k: int, path: str) -> None:
+    """Refuse a weight matrix too large to allocate (a declared size is never trusted blindly)."""
+    if n * k > _MAX_CELLS:
+        raise ExportError(
+            f"{path} would need a {n} x {k} weight matrix ({n * k * 8 / 2**30:.1f} GiB), more than falloff "
+            f"reads ({_MAX_CELLS} weights); the file is damaged or not for this mesh"
+        )
 
 
 def _check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[str]]:
@@ -114,19 +88,7 @@ def _check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[
 
 
 def _read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    path = os.fspath(path)
-    try:
-        size = os.path.getsize(path)
-        if size > _MAX_READ:
-            raise ExportError(f"{path} is {size} bytes, too large for a {what} file")
-        with open(path, "rb") as f:
-            return f.read()
-    except FileNotFoundError:
-        raise ProjectFileError(f"no such file: {path}") from None
-    except IsADirectoryError:
-        raise ProjectFileError(f"{path} is a folder, not a {what} file") from None
-    except PermissionError:
-        raise ProjectFileError(f"cannot read {path}: permission denied") from None
+    return read_regular(path, "file", ProjectFileError, _MAX_READ)
 
 
 def _check_read(w: np.ndarray, names: list[str], n_vertices: int | None, path: str) -> None:
@@ -188,20 +150,67 @@ def write_npz(path: str | os.PathLike[str], weights: Any, names: Sequence[str], 
     _atomic_write(path, buf.getvalue())
 
 
+def _check_npz_sizes(buf: Any, p: str, n_vertices: int | None) -> None:
+    """Read the ``weights`` and ``names`` array headers and refuse sizes the file cannot back."""
+    import zipfile
+
+    with zipfile.ZipFile(buf) as zf:
+        members = {i.filename: i for i in zf.infolist()}
+        shapes = {}
+        for key in ("weights", "names"):
+            info = members.get(key + ".npy")
+            if info is None:
+                raise ExportError(f"{p} is an .npz without 'weights' and 'names' arrays; not a weights file")
+            with zf.open(info) as f:
+                try:
+                    version = np.lib.format.read_magic(f)
+                    if version == (1, 0):
+                        shape, _fortran, dtype = np.lib.format.read_array_header_1_0(f)
+                    elif version == (2, 0):
+                        shape, _fortran, dtype = np.lib.format.read_array_header_2_0(f)
+                    else:
+                        raise ValueError(f"unsupported .npy version {version}")
+                except ValueError as exc:
+                    raise ExportError(f"{p}: the {key!r} array has a damaged header ({exc})") from None
+            count = int(np.prod(shape, dtype=object))
+            if dtype.hasobject:
+                raise ExportError(f"{p} holds data that needs pickle to load, which falloff never runs")
+            if count * dtype.itemsize > info.file_size:
+                raise ExportError(
+                    f"{p}: the {key!r} array declares shape {shape} but its member holds only "
+                    f"{info.file_size} bytes; the file is damaged"
+                )
+            shapes[key] = shape
+    w = shapes["weights"]
+    if len(w) == 2:
+        if n_vertices is not None and w[0] != n_vertices:
+            raise ExportError(
+                f"{p} has weights for {w[0]} vertices but the mesh has {n_vertices}; "
+                "it was made for another mesh (or a different vertex order)"
+            )
+        _check_cells(int(w[0]), int(w[1]), p)
+
+
 def read_npz(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> tuple[np.ndarray, list[str]]:
-    """Read a .npz from :func:`write_npz` (or any .npz with ``weights`` and ``names``)."""
+    """Read a .npz from :func:`write_npz` (or any .npz with ``weights`` and ``names``).
+
+    The arrays' headers are checked against the member sizes and ``n_vertices`` before anything
+    is decompressed, so a small file declaring a huge array allocates nothing.
+    """
     import io
     import zipfile
+    import zlib
 
     p = os.fspath(path)
     data = _read_bytes(p, "weights")
     try:
+        _check_npz_sizes(io.BytesIO(data), p, n_vertices)  # before np.load allocates what it declares
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
             if "weights" not in z.files or "names" not in z.files:
                 raise ExportError(f"{p} is an .npz without 'weights' and 'names' arrays; not a weights file")
             w = np.asarray(z["weights"])
             names = z["names"]
-    except (zipfile.BadZipFile, EOFError, OSError) as exc:
+    except (zipfile.BadZipFile, EOFError, OSError, zlib.error) as exc:
         raise ProjectFileError(f"{p} is not a readable .npz file ({exc}); it may be truncated") from None
     except ValueError as exc:  # object arrays need pickle: refused
         raise ExportError(f"{p} holds data that needs pickle to load, which falloff never runs ({exc})") from None
@@ -247,20 +256,33 @@ def read_json(path: str | os.PathLike[str], *, n_vertices: int | None = None) ->
         raise ExportError(f'{p} is JSON but not a falloff weights file (no "format": "{JSON_FORMAT}")')
     ver = doc.get("version")
     if not isinstance(ver, int) or ver > JSON_VERSION:
-        raise ExportError(f"{p} is weights format version {ver!r}; this falloff reads up to {JSON_VERSION}; upgrade")
+        raise ExportError(
+            f"{p} is weights format version {qclip(ver, 40)}; this falloff reads up to {JSON_VERSION}; upgrade"
+        )
     names, table, n = doc.get("deformers"), doc.get("weights"), doc.get("n_vertices")
     if not isinstance(names, list) or not all(isinstance(s, str) for s in names):
         raise ExportError(f"{p}: 'deformers' must be a list of names")
     if not isinstance(table, dict) or not isinstance(n, int) or isinstance(n, bool) or n < 0:
         raise ExportError(f"{p}: 'weights' must map names to lists and 'n_vertices' be a count")
-    w = np.zeros((n, len(names)))
-    for j, nm in enumerate(names):
+    if n_vertices is not None and n != n_vertices:
+        raise ExportError(
+            f"{p} has weights for {n} vertices but the mesh has {n_vertices}; "
+            "it was made for another mesh (or a different vertex order)"
+        )
+    # Every column is checked against the declared count before the matrix is allocated.
+    for nm in names:
         col = table.get(nm)
         if not isinstance(col, list) or len(col) != n:
-            raise ExportError(f"{p}: weights of {nm!r} must be a list of {n} numbers")
+            raise ExportError(f"{p}: weights of {qclip(nm, 80)} must be a list of {n} numbers")
         if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in col):
-            raise ExportError(f"{p}: weights of {nm!r} must be numbers")
-        w[:, j] = col
+            raise ExportError(f"{p}: weights of {qclip(nm, 80)} must be numbers")
+    _check_cells(n, len(names), p)
+    w = np.zeros((n, len(names)))
+    for j, nm in enumerate(names):
+        try:
+            w[:, j] = table[nm]
+        except OverflowError:  # an integer beyond float64
+            raise ExportError(f"{p}: weights of {qclip(nm, 80)} hold a number too large for a weight") from None
     if not np.all(np.isfinite(w)):
         raise ExportError(f"{p}: weights contain NaN or infinite values")
     _check_read(w, names, n_vertices, p)
@@ -333,12 +355,27 @@ def write_maya(
     _atomic_write(path, "\n".join(lines).encode("utf-8"))
 
 
+# Characters XML 1.0 cannot hold at all, not even as references (C0 controls but tab, newline,
+# carriage return; surrogates; U+FFFE, U+FFFF).
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
 def _xml_attrs(**attrs: str) -> str:
-    """``key="value"`` pairs with the values escaped for an XML attribute."""
+    """``key="value"`` pairs with the values escaped for an XML attribute.
+
+    Raises
+    ------
+    ExportError
+        For a value holding a character no XML document can contain (NUL, ESC, a lone surrogate).
+    """
+    for k, v in attrs.items():
+        bad = _NOT_XML.search(str(v))
+        if bad:
+            raise ExportError(
+                f"the {k} {qclip(str(v), 80)} holds the character {bad.group()!r}, which XML cannot hold; "
+                "rename it (Maya names are letters, digits and underscores)"
+            )
     return " ".join(f"{k}={quoteattr(str(v))}" for k, v in attrs.items())
-
-
-_DTD = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 
 
 def read_maya(
@@ -349,22 +386,29 @@ def read_maya(
     Parameters
     ----------
     n_vertices : int, optional
-        Number of vertices (rows); otherwise from the ``<shape>`` size, or the largest index + 1.
+        Number of vertices (rows); otherwise from the ``<shape>`` size (which must list that
+        many points), or the largest index + 1.
     deformer : str, optional
         Keep only the ``<weights>`` of that deformer (skinCluster) name.
 
-    DOCTYPE / ENTITY declarations are refused (no entity expansion).
+    Parsed with :mod:`defusedxml`: DOCTYPE and ENTITY declarations are refused in any encoding
+    (no entity expansion, no external resources).
     """
+    from defusedxml import DefusedXmlException
+    from defusedxml.ElementTree import ParseError, fromstring
+
     p = os.fspath(path)
     data = _read_bytes(p, "Maya deformerWeights")
-    if _DTD.search(data):
-        raise ExportError(f"{p} declares a DOCTYPE or entities; deformerWeights files have none, refusing it")
     try:
-        root = ET.fromstring(data)
-    except ET.ParseError as exc:
-        raise ProjectFileError(f"{p} is not well-formed XML ({exc}); it may be truncated") from None
+        root = fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
+    except DefusedXmlException as exc:
+        raise ExportError(
+            f"{p} declares a DOCTYPE or entities ({type(exc).__name__}); deformerWeights files have none, refusing it"
+        ) from None
+    except (ParseError, ValueError, LookupError) as exc:  # LookupError: an unknown declared encoding
+        raise ProjectFileError(f"{p} is not well-formed XML ({qclip(str(exc), 200)}); it may be truncated") from None
     if root.tag != "deformerWeight":
-        raise ExportError(f"{p} is XML but not a Maya deformerWeights file (root <{root.tag}>)")
+        raise ExportError(f"{p} is XML but not a Maya deformerWeights file (root <{qclip(root.tag, 60)}>)")
     cols: list[tuple[str, dict[int, float], float]] = []
     shape_size = None
     for el in root:
@@ -373,6 +417,11 @@ def read_maya(
                 shape_size = int(el.get("size", ""))
             except ValueError:
                 shape_size = None
+            listed = sum(1 for _ in el.iter("point"))
+            if shape_size is not None and shape_size != listed:
+                raise ExportError(
+                    f"{p}: <shape size={shape_size}> but it lists {listed} points; the file is damaged"
+                )
         if el.tag != "weights":
             continue
         if deformer is not None and el.get("deformer") != deformer:
@@ -383,22 +432,23 @@ def read_maya(
         try:
             default = float(el.get("defaultValue", "0"))
             pts = {int(pt.get("index", "")): float(pt.get("value", "")) for pt in el.iter("point")}
-        except ValueError as exc:
-            raise ExportError(f"{p}: <weights source={name!r}> has a non-numeric index or value ({exc})") from None
+        except (ValueError, OverflowError) as exc:
+            raise ExportError(
+                f"{p}: <weights source={qclip(name, 80)}> has a non-numeric index or value ({qclip(str(exc), 120)})"
+            ) from None
         if any(i < 0 for i in pts):
-            raise ExportError(f"{p}: <weights source={name!r}> has a negative vertex index")
+            raise ExportError(f"{p}: <weights source={qclip(name, 80)}> has a negative vertex index")
         cols.append((name, pts, default))
     if not cols:
-        raise ExportError(f"{p} has no <weights> elements" + (f" for deformer {deformer!r}" if deformer else ""))
+        raise ExportError(f"{p} has no <weights> elements" + (f" for deformer {qclip(deformer)}" if deformer else ""))
     names = [c[0] for c in cols]
     if len(set(names)) != len(names):
-        raise ExportError(f"{p} lists an influence twice ({names}); pass deformer= to pick one skinCluster")
+        raise ExportError(f"{p} lists an influence twice; pass deformer= to pick one skinCluster")
     top = max((max(c[1], default=-1) for c in cols), default=-1) + 1
     n = n_vertices if n_vertices is not None else (shape_size if shape_size is not None else top)
     if top > n:
         raise ExportError(f"{p} has weights for vertex {top - 1} but the mesh has {n} vertices")
-    if n > 100_000_000:
-        raise ExportError(f"{p} declares {n} vertices; refusing such a large matrix")
+    _check_cells(n, len(cols), p)
     w = np.empty((n, len(cols)))
     for j, (_, pts, default) in enumerate(cols):
         w[:, j] = default
@@ -646,35 +696,67 @@ def _decompose(m: np.ndarray, pivot: np.ndarray, name: str) -> tuple[np.ndarray,
 def read_gltf_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Read back a glTF skin: (joints (n, 4) int, weights (n, 4) float, joint names).
 
-    Decodes the first primitive's JOINTS_0 / WEIGHTS_0 accessors with pygltflib and numpy.
+    Decodes the first primitive's JOINTS_0 / WEIGHTS_0 accessors with pygltflib and numpy. Every
+    index, offset and count in the file is checked against what the file holds, so a hostile
+    file gives :class:`ExportError` (or :class:`ProjectFileError` when unreadable), nothing else.
     """
     import pygltflib as g
 
     p = os.fspath(path)
+    check_regular(p, "glTF file", ProjectFileError)
+    if os.path.getsize(p) > _MAX_READ:
+        raise ProjectFileError(f"{p} is {os.path.getsize(p)} bytes, more than falloff reads for a glTF file")
     try:
         gltf = g.GLTF2().load(p)
     except Exception as exc:  # pygltflib raises many kinds
-        raise ProjectFileError(f"cannot read glTF {p}: {type(exc).__name__}: {exc}") from None
+        raise ProjectFileError(f"cannot read glTF {p}: {type(exc).__name__}: {qclip(str(exc), 200)}") from None
+    try:
+        return _gltf_skin(gltf, p, g)
+    except (TypeError, IndexError, KeyError, ValueError, AttributeError, OverflowError, binascii.Error) as exc:
+        raise ExportError(f"{p} is not a readable glTF skin ({type(exc).__name__}: {qclip(str(exc), 200)})") from None
+
+
+def _gltf_skin(gltf: Any, p: str, g: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    def at(items: Any, i: Any, what: str) -> Any:
+        if not isinstance(items, list) or not isinstance(i, int) or isinstance(i, bool) or not 0 <= i < len(items):
+            raise ExportError(f"{p}: {what} index {qclip(i, 40)} does not exist in the file")
+        return items[i]
+
     if gltf is None or not gltf.meshes or not gltf.skins:
         raise ExportError(f"{p} has no skinned mesh")
     blob = gltf.binary_blob()
     if blob is None:
-        uri = gltf.buffers[0].uri or ""
-        if not uri.startswith("data:"):
+        uri = (at(gltf.buffers, 0, "buffer").uri or "") if gltf.buffers else ""
+        if not isinstance(uri, str) or not uri.startswith("data:") or "," not in uri:
             raise ExportError(f"{p}: only embedded buffers are read")
-        blob = base64.b64decode(uri.split(",", 1)[1])
+        blob = base64.b64decode(uri.split(",", 1)[1], validate=False)
     dtypes = {g.UNSIGNED_BYTE: np.uint8, g.UNSIGNED_SHORT: np.uint16, g.FLOAT: np.float32}
 
-    def read(acc_index: int) -> np.ndarray:
-        acc = gltf.accessors[acc_index]
-        view = gltf.bufferViews[acc.bufferView]
+    def read(acc_index: Any, what: str) -> np.ndarray:
+        acc = at(gltf.accessors, acc_index, f"{what} accessor")
+        view = at(gltf.bufferViews, acc.bufferView, f"{what} buffer view")
+        if acc.componentType not in dtypes or acc.type != g.VEC4:
+            raise ExportError(f"{p}: {what} must be VEC4 of unsigned bytes, shorts or floats")
         dt = np.dtype(dtypes[acc.componentType]).newbyteorder("<")
-        start = (view.byteOffset or 0) + (acc.byteOffset or 0)
-        arr = np.frombuffer(blob, dtype=dt, count=acc.count * 4, offset=start)
-        return arr.reshape(acc.count, 4)
+        count, start = acc.count, (view.byteOffset or 0) + (acc.byteOffset or 0)
+        length = view.byteLength
+        for v, nm in ((count, "count"), (start, "offset"), (length, "length")):
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise ExportError(f"{p}: {what} has an invalid {nm} {qclip(v, 40)}")
+        need = count * 4 * dt.itemsize
+        if (acc.byteOffset or 0) + need > length or start + need > len(blob):
+            raise ExportError(
+                f"{p}: {what} declares {count} elements ({need} bytes) but its buffer holds fewer; the file is damaged"
+            )
+        return np.frombuffer(blob, dtype=dt, count=count * 4, offset=start).reshape(count, 4)
 
-    prim = gltf.meshes[0].primitives[0]
-    joints = read(prim.attributes.JOINTS_0).astype(np.int64)
-    weights = read(prim.attributes.WEIGHTS_0).astype(np.float64)
-    names = [gltf.nodes[j].name for j in gltf.skins[0].joints]
+    prim = at(at(gltf.meshes, 0, "mesh").primitives, 0, "primitive")
+    joints = read(prim.attributes.JOINTS_0, "JOINTS_0").astype(np.int64)
+    weights = read(prim.attributes.WEIGHTS_0, "WEIGHTS_0").astype(np.float64)
+    skin = at(gltf.skins, 0, "skin")
+    names = [at(gltf.nodes, j, "joint node").name for j in (skin.joints or [])]
+    if not all(isinstance(nm, str) for nm in names):
+        raise ExportError(f"{p}: a joint node has no name")
+    if len(joints) and (joints.max() >= len(names) or joints.min() < 0):
+        raise ExportError(f"{p}: JOINTS_0 refers to joint {int(joints.max())} but the skin has {len(names)}")
     return joints, weights, names

@@ -29,19 +29,20 @@ inconsistent content) raises :class:`~falloff.engine.errors.ProjectFileError` sa
 from __future__ import annotations
 
 import contextlib
-import glob
+import functools
+import hashlib
 import json
 import os
 import sqlite3
 import struct
-import tempfile
 import time
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .errors import FalloffError, ProjectFileError
-from .store_model import PARAMETRIC_SCHEMA, model_spec, read_model, write_model
+from ._files import atomic_write, open_regular, temp_files, write_target
+from .errors import FalloffError, ProjectFileError, clip, qclip
+from .store_model import MODEL_TABLE, PARAMETRIC_SCHEMA, model_spec, read_model, write_model
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -85,6 +86,20 @@ CREATE TABLE blended (
 );
 """
 _TABLES = ("meta", "mesh", "rig", "deformers", "blended")
+_SIDECARS = ("-wal", "-shm", "-journal")  # SQLite's files beside a database; ours never has any
+
+
+def _seal(fingerprint: str, blob: bytes) -> str:
+    """The stored fingerprint column: the deformer's fingerprint and a checksum of its weights."""
+    return f"{fingerprint}:{hashlib.sha256(blob).hexdigest()}"
+
+
+def check_text(value: str, what: str, error: type[FalloffError]) -> None:
+    """Refuse text that cannot be stored as UTF-8 (lone surrogates)."""
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(f"{what} {qclip(value)} holds a lone surrogate, which no file can store; rename it") from None
 
 
 # ------------------------------------------------------------------------------ arrays
@@ -170,21 +185,6 @@ else:
         fcntl.flock(fd, fcntl.LOCK_UN)
 
 
-def _fsync_dir(folder: str) -> None:
-    if os.name == "nt":  # pragma: no cover
-        return
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 # ---------------------------------------------------------------------------------- save
 
 
@@ -204,31 +204,31 @@ def save_rig(
     path : path
         The project file (conventionally ``.falloff``).
     overwrite : bool
-        An existing file that is not a falloff project, or is from a newer schema, is refused
-        (nothing is lost) unless this is True. Older falloff projects are always replaced.
+        An existing file that is not a falloff project, or is from a newer schema, or is
+        read-only, is refused (nothing is lost) unless this is True. Older falloff projects are
+        always replaced. A symlink is written through: its target is replaced, the link stays.
     lock_timeout : float
         Seconds to wait for another process saving the same file.
 
     Raises
     ------
     ProjectFileError
-        When the folder is not writable, the target is not ours, or the lock is not obtained.
+        When the folder is not writable, the target is not ours or read-only, the lock is not
+        obtained, or the disk is full (the old file is then untouched).
     """
     p = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(p))
-    if not os.path.isdir(folder):
-        raise ProjectFileError(f"cannot save {p}: the folder {folder} does not exist")
-    if os.path.isdir(p):
-        raise ProjectFileError(f"cannot save {p}: it is a folder")
+    if len(set(rig.names)) != len(rig.names):  # e.g. renamed behind the rig's back
+        raise ProjectFileError(f"cannot save {clip(p)}: two deformers share a name; rename one (rig.rename)")
+    for name in (*rig.names, rig.mesh.name):
+        check_text(name, "a name", ProjectFileError)
     # Compute everything before touching the disk: a failure here leaves no trace.
     raw = rig.raw_weights()
     blended = rig.weights()
-    mesh = rig.mesh
     spec_model = model_spec(rig)  # None for a mesh: the file stays schema 1
-    faces = np.zeros((0, 3), dtype=np.int64) if spec_model is not None else mesh.faces
     rows = []
     for j, d in enumerate(rig.deformers):
         spec = json.dumps(d.to_dict(), allow_nan=False, separators=(",", ":"))
+        wblob = _blob(raw[:, j], "<f8")
         rows.append(
             (
                 j,
@@ -237,77 +237,84 @@ def save_rig(
                 rig.colors[j],
                 int(rig.hidden[j]),
                 int(rig.locked[j]),
-                d.fingerprint(),
+                _seal(d.fingerprint(), wblob),
                 int(raw.shape[0]),
-                _blob(raw[:, j], "<f8"),
+                wblob,
             )
         )
-    with _file_lock(p, lock_timeout):
-        if os.path.exists(p) and not overwrite:
-            _check_replaceable(p)
-        for stale in glob.glob(os.path.join(folder, glob.escape("." + os.path.basename(p)) + ".*.tmp")):
+    target = write_target(p, ProjectFileError, force=overwrite)
+    with _file_lock(target, lock_timeout):
+        if os.path.exists(target) and not overwrite:
+            _check_replaceable(target)
+        for stale in temp_files(target):
             with contextlib.suppress(OSError):
                 os.unlink(stale)  # left by a killed save; we hold the lock, so nobody is writing it
-        fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(p) + ".", suffix=".tmp", dir=folder)
-        os.close(fd)
-        try:
-            con = sqlite3.connect(tmp, isolation_level=None)
+
+        def fill(tmp: str) -> None:
             try:
-                con.execute("PRAGMA journal_mode=OFF")  # the temp file is the journal
-                con.execute("PRAGMA synchronous=OFF")  # fsynced below, once
-                con.execute("BEGIN")
-                for stmt in _SCHEMA.split(";"):
-                    if stmt.strip():
-                        con.execute(stmt)
-                from importlib import metadata
+                _write_db(tmp, rig, rows, blended, spec_model)
+            except sqlite3.Error as exc:  # a full disk, a quota, an I/O error
+                raise ProjectFileError(
+                    f"cannot save {clip(p)}: {exc}; free some disk space or save elsewhere (the old file is untouched)"
+                ) from None
 
-                try:
-                    version = metadata.version("falloff")
-                except metadata.PackageNotFoundError:  # pragma: no cover - running from a checkout
-                    version = "unknown"
-                con.executemany(
-                    "INSERT INTO meta VALUES (?, ?)",
-                    [
-                        ("format", FORMAT),
-                        ("schema_version", str(PARAMETRIC_SCHEMA if spec_model is not None else MESH_SCHEMA)),
-                        ("falloff_version", version),
-                        ("saved_at", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
-                    ],
-                )
-                con.execute(
-                    "INSERT INTO mesh VALUES (0, ?, ?, ?, ?, ?)",
-                    (
-                        str(mesh.name),
-                        int(mesh.n_vertices),
-                        len(faces),
-                        _blob(mesh.vertices, "<f8"),
-                        _blob(faces, "<i8"),
-                    ),
-                )
-                if spec_model is not None:
-                    write_model(con, spec_model)
-                con.execute("INSERT INTO rig VALUES (0, ?)", (rig.blend,))
-                con.executemany("INSERT INTO deformers VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
-                con.execute(
-                    "INSERT INTO blended VALUES (0, ?, ?, ?)",
-                    (int(blended.shape[0]), int(blended.shape[1]), _blob(blended, "<f8")),
-                )
-                con.execute("COMMIT")
-            finally:
-                con.close()
-            with open(tmp, "rb+") as f:
-                os.fsync(f.fileno())
-            from .export import file_mode
+        # The new file is a fresh database without a journal; whatever lies beside the old one
+        # (a viewer's -wal, a hot -journal) belongs to the old content and goes with it.
+        atomic_write(
+            target, fill, ProjectFileError, force=overwrite, sidecars=_SIDECARS, before_replace=_before_replace
+        )
 
-            os.chmod(tmp, file_mode(p))
-            if _before_replace is not None:
-                _before_replace(tmp)
-            os.replace(tmp, p)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp)
-            raise
-        _fsync_dir(folder)
+
+def _write_db(tmp: str, rig: Rig, rows: list[tuple], blended: np.ndarray, spec_model: str | None) -> None:
+    mesh = rig.mesh
+    faces = np.zeros((0, 3), dtype=np.int64) if spec_model is not None else mesh.faces
+    con = sqlite3.connect(tmp, isolation_level=None)
+    try:
+        con.execute("PRAGMA journal_mode=OFF")  # the temp file is the journal: no sidecar file
+        con.execute("PRAGMA synchronous=OFF")  # fsynced once, by atomic_write
+        con.execute("BEGIN")
+        for stmt in _SCHEMA.split(";"):
+            if stmt.strip():
+                con.execute(stmt)
+        con.executemany(
+            "INSERT INTO meta VALUES (?, ?)",
+            [
+                ("format", FORMAT),
+                ("schema_version", str(PARAMETRIC_SCHEMA if spec_model is not None else MESH_SCHEMA)),
+                ("falloff_version", _version()),
+                ("saved_at", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
+            ],
+        )
+        con.execute(
+            "INSERT INTO mesh VALUES (0, ?, ?, ?, ?, ?)",
+            (
+                str(mesh.name),
+                int(mesh.n_vertices),
+                len(faces),
+                _blob(mesh.vertices, "<f8"),
+                _blob(faces, "<i8"),
+            ),
+        )
+        if spec_model is not None:
+            write_model(con, spec_model)
+        con.execute("INSERT INTO rig VALUES (0, ?)", (rig.blend,))
+        con.executemany("INSERT INTO deformers VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
+        con.execute(
+            "INSERT INTO blended VALUES (0, ?, ?, ?)",
+            (int(blended.shape[0]), int(blended.shape[1]), _blob(blended, "<f8")),
+        )
+        con.execute("COMMIT")
+    finally:
+        con.close()
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("falloff")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a checkout
+        return "unknown"
 
 
 def _check_replaceable(path: str) -> None:
@@ -328,19 +335,14 @@ def _check_replaceable(path: str) -> None:
 # ---------------------------------------------------------------------------------- open
 
 
-def _check_header(path: str) -> None:
-    try:
-        size = os.path.getsize(path)
-        with open(path, "rb") as f:
+def _check_header(path: str) -> int:
+    """Check the SQLite header against the file's size; returns the size (never blocks on a FIFO)."""
+    with open_regular(path, "project file", ProjectFileError) as f:
+        size = os.fstat(f.fileno()).st_size
+        try:
             head = f.read(100)
-    except FileNotFoundError:
-        raise ProjectFileError(f"no such project file: {path}") from None
-    except IsADirectoryError:
-        raise ProjectFileError(f"{path} is a folder, not a project file") from None
-    except PermissionError:
-        raise ProjectFileError(f"cannot read {path}: permission denied") from None
-    except OSError as exc:
-        raise ProjectFileError(f"cannot read {path}: {exc.strerror}") from None
+        except OSError as exc:
+            raise ProjectFileError(f"cannot read {clip(path)}: {exc.strerror}") from None
     if size == 0:
         raise ProjectFileError(f"{path} is empty; it is not a falloff project (an interrupted copy?)")
     if head[:16] != _SQLITE_MAGIC[: len(head[:16])]:
@@ -361,14 +363,23 @@ def _check_header(path: str) -> None:
         )
     if size % page_size:
         raise ProjectFileError(f"{path} is truncated or damaged: {size} bytes is not a whole number of pages")
+    return size
 
 
-def _connect_ro(path: str) -> sqlite3.Connection:
+def _connect_ro(path: str, size: int) -> sqlite3.Connection:
+    """A read-only connection that runs nothing from the file and allocates at most ``size`` per value.
+
+    ``immutable=1``: SQLite neither locks nor looks at ``-wal`` / ``-journal`` files beside the
+    database. A falloff project never has any (it is written whole and renamed into place), so
+    whatever lies there is someone else's and must not mix into what is read.
+    """
     from pathlib import Path
 
-    uri = Path(os.path.abspath(path)).as_uri() + "?mode=ro"
+    uri = Path(os.path.abspath(path)).as_uri() + "?mode=ro&immutable=1"
     try:
         con = sqlite3.connect(uri, uri=True)
+        # No value read can be longer than the file itself: this bounds every allocation.
+        con.setlimit(sqlite3.SQLITE_LIMIT_LENGTH, max(1 << 16, min(size, (1 << 31) - 1)))
         con.execute("PRAGMA query_only=ON")
         with contextlib.suppress(sqlite3.DatabaseError):
             con.execute("PRAGMA trusted_schema=OFF")  # no functions from the schema (views, triggers)
@@ -377,21 +388,77 @@ def _connect_ro(path: str) -> sqlite3.Connection:
     return con
 
 
+def _norm_sql(sql: Any) -> Any:
+    return " ".join(sql.split()) if isinstance(sql, str) else sql
+
+
+@functools.cache
+def _expected_schema(version: int = MESH_SCHEMA) -> dict[str, tuple[str, str, Any]]:
+    """name -> (type, table, normalized SQL) of every object the writer creates for a schema
+    version (autoindexes too): schema 2 adds the parametric ``model`` table."""
+    con = sqlite3.connect(":memory:")
+    try:
+        for stmt in _SCHEMA.split(";"):
+            if stmt.strip():
+                con.execute(stmt)
+        if version >= PARAMETRIC_SCHEMA:
+            con.execute(MODEL_TABLE)
+        rows = con.execute("SELECT type, name, tbl_name, sql FROM sqlite_master").fetchall()
+    finally:
+        con.close()
+    return {name: (kind, tbl, _norm_sql(sql)) for kind, name, tbl, sql in rows}
+
+
+def _schema(con: sqlite3.Connection, path: str) -> dict[str, tuple[Any, Any, Any]]:
+    """The file's schema objects; reading it parses but never runs the file's SQL."""
+    rows = con.execute("SELECT type, name, tbl_name, sql FROM sqlite_master LIMIT 101").fetchall()
+    if len(rows) > 100:
+        raise ProjectFileError(f"{path} is not a falloff project: its schema has over 100 objects")
+    return {name: (kind, tbl, _norm_sql(sql)) for kind, name, tbl, sql in rows}
+
+
+def _check_schema(found: dict[str, tuple[Any, Any, Any]], path: str, version: int) -> None:
+    """Refuse any schema but exactly the writer's: no views, triggers, extra tables, generated
+    columns or defaults, which SQLite would evaluate while reading rows."""
+    want = _expected_schema(version)
+    missing = [t for t in _TABLES if found.get(t, (None,))[0] != "table"]
+    if missing:
+        raise ProjectFileError(f"{path} is damaged: it lacks the {', '.join(missing)} table(s)")
+    for name, obj in sorted(found.items(), key=lambda kv: str(kv[0])):
+        if want.get(name) != obj:
+            kind = obj[0] if isinstance(obj[0], str) else "object"
+            what = f"{kind} {qclip(name, 60)}"
+            why = "which falloff never writes" if name not in want else "whose definition is not the one falloff writes"
+            raise ProjectFileError(
+                f"{path} is not a falloff project as written by falloff: it has a {what} {why}; "
+                "refusing to read it (a file edited by another tool, or a hostile one)"
+            )
+    lost = sorted(set(want) - set(found))
+    if lost:
+        raise ProjectFileError(f"{path} is damaged: it lacks {', '.join(lost)}")
+
+
 def _read_meta(con: sqlite3.Connection, path: str) -> dict[str, Any]:
-    objs = dict(con.execute("SELECT name, type FROM sqlite_master WHERE name IN (?, ?, ?, ?, ?)", _TABLES).fetchall())
-    if objs.get("meta") != "table":
+    found = _schema(con, path)
+    if found.get("meta", (None,))[0] != "table":
         raise ProjectFileError(f"{path} is an SQLite database but not a falloff project (no meta table)")
+    if found["meta"] != _expected_schema()["meta"] or found.get("sqlite_autoindex_meta_1") != _expected_schema().get(
+        "sqlite_autoindex_meta_1"
+    ):
+        raise ProjectFileError(f"{path} is an SQLite database but not a falloff project (its meta table is not ours)")
     meta = {}
     for key, value in con.execute("SELECT key, value FROM meta LIMIT 1000"):
         meta[key] = value
     if meta.get("format") != FORMAT:
         raise ProjectFileError(
-            f"{path} is an SQLite database but not a falloff project (format {meta.get('format')!r})"
+            f"{path} is an SQLite database but not a falloff project (format {qclip(meta.get('format'), 80)})"
         )
     try:
         version = int(meta.get("schema_version", ""))
     except (TypeError, ValueError):
-        raise ProjectFileError(f"{path}: the schema version {meta.get('schema_version')!r} is not a number") from None
+        raise ProjectFileError(
+            f"{path}: the schema version {qclip(meta.get('schema_version'), 80)} is not a number"
+        ) from None
     meta["schema_version"] = version
     if version > SCHEMA_VERSION:
         raise ProjectFileError(
@@ -400,9 +467,7 @@ def _read_meta(con: sqlite3.Connection, path: str) -> dict[str, Any]:
         )
     if version < 1:
         raise ProjectFileError(f"{path} has an invalid schema version {version}")
-    missing = [t for t in _TABLES if objs.get(t) != "table"]
-    if missing:
-        raise ProjectFileError(f"{path} is damaged: it lacks the {', '.join(missing)} table(s)")
+    _check_schema(found, path, version)
     return meta
 
 
@@ -415,8 +480,8 @@ def project_info(path: str | os.PathLike[str]) -> dict[str, Any]:
         As :func:`open_rig` does for files that are not readable falloff projects.
     """
     p = os.fspath(path)
-    _check_header(p)
-    con = _connect_ro(p)
+    size = _check_header(p)
+    con = _connect_ro(p, size)
     try:
         return _read_meta(con, p)
     except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
@@ -435,10 +500,11 @@ def open_rig(path: str | os.PathLike[str]) -> Rig:
         a newer schema; content of the wrong type or size. Never runs code from the file.
     """
     p = os.fspath(path)
-    _check_header(p)
-    con = _connect_ro(p)
+    size = _check_header(p)
+    con = _connect_ro(p, size)
     try:
-        _read_meta(con, p)
+        meta = _read_meta(con, p)
+        _check_cells(con, p, size, meta["schema_version"])
         return _read_rig(con, p)
     except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
         raise ProjectFileError(f"{p} is damaged (SQLite: {exc}); restore it from a backup") from None
@@ -461,6 +527,37 @@ def _text(v: Any, what: str, path: str, limit: int = 1 << 20) -> str:
             f"{path}: {what} is {len(v)} characters long, more than falloff reads ({limit}); the file is damaged"
         )
     return v
+
+
+_TOTAL_SQL = """SELECT
+  (SELECT total(length(key)) + total(length(value)) FROM meta)
++ (SELECT total(length(name)) + total(length(vertices)) + total(length(faces)) FROM mesh)
++ (SELECT total(length(blend)) FROM rig)
++ (SELECT total(length(name)) + total(length(spec)) + total(length(color)) + total(length(fingerprint))
+          + total(length(weights)) FROM deformers)
++ (SELECT total(length(weights)) FROM blended)"""
+
+
+def _check_cells(con: sqlite3.Connection, path: str, size: int, version: int = MESH_SCHEMA) -> None:
+    """Refuse a file whose values add up to more than the file holds (cells sharing pages).
+
+    Each stored byte is in the file once, so this bounds everything the reader will allocate by
+    the file's size, before any value is fetched (``length()`` of a blob reads only its header).
+    """
+    sql = _TOTAL_SQL + ("\n+ (SELECT total(length(spec)) FROM model)" if version >= PARAMETRIC_SCHEMA else "")
+    (total,) = con.execute(sql).fetchone()
+    if total is None or total > size:
+        raise ProjectFileError(
+            f"{path} is damaged: its values add up to {total:.0f} bytes but the file holds {size}; refusing it"
+        )
+
+
+def _verified_weights(fp: str, blob: bytes) -> str | None:
+    """The fingerprint of cached weights whose checksum matches, else None (recompute them)."""
+    head, sep, digest = fp.rpartition(":")
+    if not sep or hashlib.sha256(blob).hexdigest() != digest:
+        return None
+    return head
 
 
 def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
@@ -488,29 +585,33 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
     from .blend import BLEND_MODES
 
     if blend not in BLEND_MODES:
-        raise ProjectFileError(f"{path}: unknown blend mode {blend!r}; the file is damaged or newer")
+        raise ProjectFileError(f"{path}: unknown blend mode {qclip(blend, 80)}; the file is damaged or newer")
     rig = Rig(mesh if model is None else model, blend=blend)
     query = "SELECT ord, name, spec, color, hidden, locked, fingerprint, n_weights, weights FROM deformers ORDER BY ord"
     seeds = []
     with rig._paused_history(), rig.transaction("open"):  # one step, not one capture of all per add
         for _ord, dname, spec, color, hidden, locked, fp, nw, wblob in con.execute(query):
             dname = _text(dname, "a deformer name", path)
-            spec = _text(spec, f"the description of deformer {dname!r}", path, _MAX_SPEC)
+            spec = _text(spec, f"the description of deformer {qclip(dname, 80)}", path, _MAX_SPEC)
             for v, what in ((hidden, "hidden"), (locked, "locked")):
                 if v not in (0, 1) or isinstance(v, float):
-                    raise ProjectFileError(f"{path}: deformer {dname!r} has {what}={v!r}, expected 0 or 1")
+                    raise ProjectFileError(
+                        f"{path}: deformer {qclip(dname, 80)} has {what}={qclip(v, 40)}, expected 0 or 1"
+                    )
             try:
                 d = Deformer.from_dict(json.loads(spec))
             except (ValueError, RecursionError) as exc:
                 raise ProjectFileError(
-                    f"{path}: deformer {dname!r} cannot be read ({type(exc).__name__}: {exc})"
+                    f"{path}: deformer {qclip(dname, 80)} cannot be read ({type(exc).__name__}: {exc})"
                 ) from None
             except (TypeError, KeyError, AttributeError, IndexError, OverflowError) as exc:
                 raise ProjectFileError(
-                    f"{path}: deformer {dname!r} is malformed ({type(exc).__name__}: {exc})"
+                    f"{path}: deformer {qclip(dname, 80)} is malformed ({type(exc).__name__}: {exc})"
                 ) from None
             if d.name != dname:
-                raise ProjectFileError(f"{path}: deformer row {dname!r} describes {d.name!r}; the file is damaged")
+                raise ProjectFileError(
+                    f"{path}: deformer row {qclip(dname, 80)} describes {qclip(d.name, 80)}; the file is damaged"
+                )
             n = mesh.n_vertices
             for what, idx in (
                 ("focal", d.focal),
@@ -520,23 +621,28 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
             ):
                 if len(idx) and (int(idx.max()) >= n or int(idx.min()) < 0):
                     raise ProjectFileError(
-                        f"{path}: deformer {dname!r} has {what} vertex {int(idx.max())} but the mesh has "
+                        f"{path}: deformer {qclip(dname, 80)} has {what} vertex {int(idx.max())} but the mesh has "
                         f"vertices 0..{n - 1}; the file is damaged"
                     )
+            try:
+                d.check(mesh)  # a stored mask of the wrong length fails here, not at weights()
+            except FalloffError as exc:
+                raise ProjectFileError(f"{path}: deformer {qclip(dname, 80)} does not fit the mesh ({exc})") from None
             color = _text(color, "a colour", path, 64)
             try:
                 rig.add(d, color=color, hidden=bool(hidden), locked=bool(locked))
             except FalloffError as exc:
-                raise ProjectFileError(f"{path}: deformer {dname!r} cannot be added ({exc})") from None
+                raise ProjectFileError(f"{path}: deformer {qclip(dname, 80)} cannot be added ({exc})") from None
             if nw != mesh.n_vertices:
                 raise ProjectFileError(
-                    f"{path}: deformer {dname!r} stores {nw!r} weights for {mesh.n_vertices} vertices"
+                    f"{path}: deformer {qclip(dname, 80)} stores {qclip(nw, 40)} weights for {mesh.n_vertices} vertices"
                 )
-            seeds.append(
-                (d, _text(fp, "a fingerprint", path, 256), _array(wblob, "<f8", (nw,), f"weights of {dname!r}", path))
-            )
+            w = _array(wblob, "<f8", (nw,), f"weights of {qclip(dname, 80)}", path)
+            seeds.append((d, _verified_weights(_text(fp, "a fingerprint", path, 256), wblob), w))
     for d, fp, w in seeds:
-        if d.fingerprint() == fp and np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1:
+        # Cached weights are used only if their checksum holds and they describe this deformer.
+        ok = fp is not None and d.fingerprint() == fp
+        if ok and np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1:
             rig.cache_weights(d, w, fp)
     rig.clear_history()
     return rig
@@ -545,8 +651,8 @@ def _read_rig(con: sqlite3.Connection, path: str) -> Rig:
 def read_blended(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[str]]:
     """The blended weight matrix and deformer names as saved, without building a Rig."""
     p = os.fspath(path)
-    _check_header(p)
-    con = _connect_ro(p)
+    size = _check_header(p)
+    con = _connect_ro(p, size)
     try:
         _read_meta(con, p)
         rows, cols, blob = _one(con, "SELECT n_rows, n_cols, weights FROM blended", "blended", p)

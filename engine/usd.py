@@ -15,6 +15,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ._files import atomic_write
+from .errors import ExportError
+
 if TYPE_CHECKING:
     from .rig import Rig
 
@@ -104,6 +107,4 @@ def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
         "}",
         "",
     ]
-    from .bake import _atomic_bytes
-
-    _atomic_bytes(os.fspath(path), "\n".join(lines).encode("utf-8"))
+    atomic_write(path, "\n".join(lines).encode("utf-8"), ExportError)

@@ -167,7 +167,7 @@ def test_every_format_holds_the_recomputed_weights(projects, expected, tmp_path)
         usd = (tmp_path / f"{n}.usda").read_text()
         assert usd.startswith("#usda 1.0") and "primvars:skel:jointWeights" in usd
         assert all(f'"falloff_root/{x}"' in usd for x in names)
-        man = json.loads((tmp_path / f"{n}.bake.json").read_text())
+        man = json.loads((tmp_path / ".falloff-manifests" / f"{n}.bake.json").read_text())
         assert set(man["outputs"]) == {"gltf", "npz", "maya", "json", "usd"}
         assert man["deformers"] == names
     _no_temp_files(tmp_path)

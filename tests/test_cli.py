@@ -34,9 +34,12 @@ def test_bake_writes_outputs_and_a_summary(library, tmp_path, capsys):
     rc = main(["bake", str(library / "*.falloff"), "--out", str(out), "--format", "gltf,npz,maya", "-j", "2"])
     cap = capsys.readouterr()
     assert rc == 0
-    assert sorted(p.name for p in out.iterdir() if not p.name.endswith(".bake.json")) == sorted(
+    assert sorted(p.name for p in out.iterdir() if p.name != ".falloff-manifests") == sorted(
         f"sheet{n}.{e}" for n in (9, 12, 15) for e in ("glb", "npz", "xml")
     )
+    assert sorted(p.name for p in (out / ".falloff-manifests").iterdir()) == [
+        f"sheet{n}.bake.json" for n in (12, 15, 9)
+    ]
     assert "3 items: 3 baked, 0 current (skipped), 0 failed" in cap.out
     assert "remaining 0" in cap.err and "done 3" in cap.err  # the progress bar
     w, names = export.read_npz(out / "sheet9.npz")

@@ -6,7 +6,7 @@
   both writers succeed (the later one waits for the lock), or a writer that cannot get the lock
   in time gets a clear error and the file is untouched.
 - Hostile or corrupted files (wrong types, huge declared sizes, SQL-like strings, a future
-  schema, views and triggers, pickle payloads) give a clear ProjectFileError and run no code.
+  schema, views, triggers and extra tables, pickle payloads) give a clear ProjectFileError and run no code.
 
 The kill and concurrency drivers run in a fresh Python process that forks its writers, so each
 kill costs milliseconds, not an interpreter start.
@@ -344,7 +344,8 @@ HOSTILE = {
     "hidden-text": ("UPDATE deformers SET hidden='yes' WHERE ord=0", (), ("expected 0 or 1",)),
     "colour-not-a-colour": ("UPDATE deformers SET color='red; DROP TABLE mesh' WHERE ord=0", (), ("colour",)),
     "colour-blob": ("UPDATE deformers SET color=x'00ff' WHERE ord=0", (), ("colour must be text",)),
-    "duplicate-names": (_dup_names, (), ("already has a deformer named 'a'",)),
+    # only a deformers table without UNIQUE(name) can hold two equal names: the schema check refuses it
+    "duplicate-names": (_dup_names, (), ("table 'deformers' whose definition is not the one falloff writes",)),
     "blend-unknown": ("UPDATE rig SET blend='x'", (), ("unknown blend mode",)),
     "blend-blob": ("UPDATE rig SET blend=x'00'", (), ("must be text",)),
     "name-not-utf8": ("UPDATE deformers SET name=CAST(x'ff8b41' AS TEXT) WHERE ord=0", (), ("damaged", "utf-8")),
@@ -365,8 +366,9 @@ HOSTILE = {
     ),
     "weights-nan-recomputed": ("UPDATE deformers SET weights=? WHERE ord=0", (np.full(36, np.nan).tobytes(),), None),
     "weights-above-1-recomputed": ("UPDATE deformers SET weights=? WHERE ord=0", (np.full(36, 5.0).tobytes(),), None),
-    "trigger-never-fires": ("CREATE TRIGGER t AFTER INSERT ON meta BEGIN DELETE FROM mesh; END", (), None),
-    "extra-table": ("CREATE TABLE evil (x)", (), None),
+    # the schema must be exactly the writer's (issue 14): objects falloff never writes are refused
+    "trigger-refused": ("CREATE TRIGGER t AFTER INSERT ON meta BEGIN DELETE FROM mesh; END", (), ("trigger 't'",)),
+    "extra-table-refused": ("CREATE TABLE evil (x)", (), ("table 'evil' which falloff never writes",)),
     "600-deformers": (_many, (), None),
     "5000-meta-rows": (
         lambda c: c.executemany("INSERT INTO meta VALUES (?,?)", [(f"k{i}", "v") for i in range(5000)]),

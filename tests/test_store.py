@@ -395,14 +395,14 @@ BAD_FILES = {
         _sql("UPDATE mesh SET vertices = CAST(x'000000000000F87F' || substr(vertices, 9) AS BLOB)"),
         "stored mesh is invalid",
     ),
-    "two mesh rows": (
+    "two mesh rows": (  # only a table of another definition can hold two: refused by the schema check
         _sql(
             "DROP TABLE mesh",
             "CREATE TABLE mesh (id, name, n_vertices, n_faces, vertices, faces)",
             "INSERT INTO mesh VALUES (0, 'a', 0, 0, x'', x'')",
             "INSERT INTO mesh VALUES (1, 'b', 0, 0, x'', x'')",
         ),
-        "2 mesh rows",
+        "table 'mesh' whose definition is not the one falloff writes",
     ),
     "bad blend": (_sql("UPDATE rig SET blend = 'mix'"), "unknown blend"),
     "spec not json": (_sql("UPDATE deformers SET spec = '{' WHERE ord = 0"), "cannot be read"),
