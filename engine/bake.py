@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from ._files import atomic_write, glob_files, open_regular, read_regular, temp_files
-from .errors import MAX_MESSAGE, ExportError, FalloffError, MeshFileError, clip
+from .errors import MAX_MESSAGE, ExportError, FalloffError, MeshFileError, clip, qclip
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -74,12 +74,14 @@ __all__ = [
     "Progress",
     "bake",
     "bake_item",
+    "check_scheduler_address",
     "content_key",
     "deformer_groups",
     "expand_projects",
     "finish_split",
     "parse_formats",
     "plan",
+    "probe_scheduler",
     "summary_table",
     "weigh_deformers",
 ]
@@ -93,6 +95,9 @@ MANIFEST = ".bake.json"
 MANIFESTS = ".falloff-manifests"
 STAGING = ".falloff-bake"
 DEFAULT_SPLIT_VERTICES = 500_000
+SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+DEFAULT_SCHEDULER_PORT = 8786
+CONNECT_TIMEOUT = 10.0  # seconds for a scheduler to answer (Dask's own client may wait forever)
 
 
 # ---------------------------------------------------------------------------------- items
@@ -743,6 +748,7 @@ def bake(
     split_vertices: int | None = DEFAULT_SPLIT_VERTICES,
     progress: bool | Progress = False,
     on_start: Callable[[str], Any] | None = None,
+    connect_timeout: float = CONNECT_TIMEOUT,
 ) -> list[BakeResult]:
     """Bake every project (paths or globs) into ``out_dir``; returns one result per item, in order.
 
@@ -771,6 +777,8 @@ def bake(
         Show a progress bar on stderr.
     on_start : callable, optional
         See :func:`bake_item`; must be picklable for the parallel modes.
+    connect_timeout : float
+        Seconds a Dask scheduler has to answer (:func:`probe_scheduler`) before the bake fails.
 
     Returns
     -------
@@ -792,6 +800,8 @@ def bake(
         raise FalloffError(f"unknown bake mode {mode!r}; use 'serial', 'processes' or 'dask'")
     if mode == "dask" and scheduler is None:
         raise FalloffError("mode='dask' needs a scheduler address (or set DASK_SCHEDULER_ADDRESS)")
+    if mode == "dask" and not hasattr(scheduler, "submit"):
+        scheduler = check_scheduler_address(scheduler)  # a usage error, before anything is baked
     total = len(items) + len(unmatched)
     bar = progress if isinstance(progress, Progress) else Progress(total, enabled=bool(progress))
     bar.total = total
@@ -812,7 +822,7 @@ def bake(
         elif mode == "processes":
             _run_processes(items, workers, on_start, record)
         else:
-            _run_dask(items, scheduler, split_vertices, on_start, record)
+            _run_dask(items, scheduler, split_vertices, on_start, record, connect_timeout)
     finally:
         bar.close()
     return [results[i] for i in range(len(items))] + extra
@@ -883,12 +893,110 @@ def _run_processes(
         todo = broken
 
 
+
+
+def check_scheduler_address(address: Any) -> str:
+    """A Dask scheduler address as given (``tcp://host:8786``, ``host:8786``, ``tls://...``), checked.
+
+    Raises
+    ------
+    FalloffError
+        For anything that is not ``[scheme://]host[:port]`` with a known scheme and a port in
+        1..65535, before any connection is tried.
+    """
+    if not isinstance(address, str) or not address.strip():
+        raise FalloffError(f"a scheduler address must be text like 'tcp://10.0.0.5:8786', got {qclip(address, 80)}")
+    a = address.strip()
+    hint = "give it as tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786"
+    if len(a) > 512 or any(c.isspace() or not c.isprintable() for c in a):
+        raise FalloffError(f"scheduler address {qclip(a, 80)} is not an address; {hint}")
+    scheme, sep, rest = a.partition("://")
+    if not sep:
+        scheme, rest = "tcp", a
+    if scheme not in SCHEMES:
+        raise FalloffError(f"scheduler address {qclip(a, 80)} has an unknown scheme {qclip(scheme, 20)}; {hint}")
+    if scheme == "inproc":
+        return a
+    host, port = _host_port(rest)
+    if not host or port is None or not 1 <= port <= 65535 or "/" in host or "@" in host:
+        raise FalloffError(f"scheduler address {qclip(a, 80)} needs a host and a port in 1..65535; {hint}")
+    return a
+
+
+def _host_port(rest: str) -> tuple[str, int | None]:
+    if rest.startswith("["):  # [IPv6]:port
+        host, _, tail = rest[1:].partition("]")
+        port_s = tail[1:] if tail.startswith(":") else ("" if not tail else "x")
+    elif rest.count(":") == 1:
+        host, port_s = rest.split(":")
+    else:
+        host, port_s = rest, ""
+    if not port_s:
+        return host, DEFAULT_SCHEDULER_PORT
+    return host, int(port_s) if port_s.isdigit() and len(port_s) <= 5 else None
+
+
+def _recv_exactly(sock: Any, n: int, deadline: float) -> bytes:
+    buf = bytearray()
+    while len(buf) < n:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        sock.settimeout(left)
+        chunk = sock.recv(min(n - len(buf), 1 << 16))
+        if not chunk:
+            raise ConnectionError("the peer closed the connection")
+        buf += chunk
+    return bytes(buf)
+
+
+def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    """Check that a Dask scheduler answers at ``address`` within ``timeout`` seconds.
+
+    A scheduler greets every connection with a length-prefixed handshake. The greeting is read
+    here with a deadline before ``distributed.Client`` connects, since the Client waits forever
+    on a peer that accepts and never answers, and allocates whatever length a non-Dask peer
+    (an HTTP server) seems to announce. Encrypted schemes are left to the Client's own timeout.
+
+    Raises
+    ------
+    FalloffError
+        The peer refuses, stays silent, or sends something that is not a Dask greeting.
+    """
+    import socket
+    import struct
+
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme != "tcp":
+        return
+    host, port = _host_port(rest if sep else address)
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            head = _recv_exactly(sock, 8, deadline)
+            (size,) = struct.unpack("<Q", head)
+            if not 0 < size <= 1 << 20:  # a greeting is a few hundred bytes
+                raise FalloffError(
+                    f"the peer at {address} is not a Dask scheduler: it sent {qclip(head, 40)}, "
+                    "not a Dask greeting (is that the dashboard's HTTP port? the scheduler listens on 8786)"
+                )
+            _recv_exactly(sock, size, deadline)
+    except TimeoutError:
+        raise FalloffError(
+            f"the peer at {address} accepted the connection but sent nothing within {timeout:g} s: it is not a "
+            "Dask scheduler (an HTTP server waits for a request), or it is stuck"
+        ) from None
+    except OSError as exc:
+        raise FalloffError(f"cannot reach a Dask scheduler at {address}: {exc.strerror or exc}") from None
+
+
 def _run_dask(
     items: list[BakeItem],
     scheduler: Any,
     split_vertices: int | None,
     on_start: Callable[[str], Any] | None,
     record: Callable[[int, BakeResult], None],
+    timeout: float = CONNECT_TIMEOUT,
 ) -> None:
     """One task per item on a Dask distributed scheduler; large meshes fan out per deformer."""
     import uuid
@@ -899,7 +1007,15 @@ def _run_dask(
         raise FalloffError("baking on a Dask scheduler needs dask.distributed: pip install 'falloff[bake]'") from None
 
     own = not hasattr(scheduler, "submit")
-    client = Client(scheduler) if own else scheduler
+    if own:
+        address = check_scheduler_address(scheduler)
+        probe_scheduler(address, timeout)
+        try:
+            client = Client(address, timeout=timeout)
+        except (OSError, TimeoutError) as exc:
+            raise FalloffError(f"cannot connect to the Dask scheduler at {address}: {clip(str(exc))}") from None
+    else:
+        client = scheduler
     batch = uuid.uuid4().hex[:10]
     try:
         kinds: dict[str, tuple[int, str]] = {}

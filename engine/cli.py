@@ -26,9 +26,29 @@ def _positive(s: str) -> int:
     try:
         v = int(s)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {s!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {s[:40]!r}") from None
     if v < 1:
         raise argparse.ArgumentTypeError(f"expected at least 1, got {v}")
+    return v
+
+
+def _scheduler(s: str) -> str:
+    from .bake import check_scheduler_address
+    from .errors import FalloffError
+
+    try:
+        return check_scheduler_address(s)
+    except FalloffError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _seconds(s: str) -> float:
+    try:
+        v = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {s[:40]!r}") from None
+    if not 0 < v <= 3600:
+        raise argparse.ArgumentTypeError(f"expected 0 < seconds <= 3600, got {v:g}")
     return v
 
 
@@ -51,7 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
         "exit status: 0 all baked or current, 1 an item failed (see the summary), 2 usage error",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    b.add_argument("projects", nargs="+", metavar="PROJECT", help="project files or globs (quote ** globs)")
+    b.add_argument(
+        "projects",
+        nargs="+",
+        metavar="PROJECT",
+        help="project files or globs (quote ** globs); a path that exists is taken literally, even with [ ] in it",
+    )
     b.add_argument("--out", "-o", required=True, metavar="DIR", help="output folder (created if missing)")
     b.add_argument(
         "--format",
@@ -63,8 +88,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--scheduler",
         metavar="ADDRESS",
+        type=_scheduler,
         default=None,
         help="Dask distributed scheduler address (default: $DASK_SCHEDULER_ADDRESS, else local processes)",
+    )
+    b.add_argument(
+        "--connect-timeout",
+        type=_seconds,
+        default=10.0,
+        metavar="SECONDS",
+        help="how long a Dask scheduler has to answer (default 10)",
     )
     b.add_argument("--local", action="store_true", help="ignore DASK_SCHEDULER_ADDRESS and bake on this machine")
     b.add_argument("--workers", "-j", type=_positive, default=None, metavar="N", help="local worker processes")
@@ -88,10 +121,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _bake(args: argparse.Namespace) -> int:
-    from .bake import bake, expand_projects, summary_table
-    from .errors import FalloffError
+    from .bake import bake, check_scheduler_address, expand_projects, summary_table
+    from .errors import FalloffError, clip
 
     scheduler = None if args.local else (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None)
+    if scheduler and not args.scheduler:
+        try:
+            check_scheduler_address(scheduler)
+        except FalloffError as exc:
+            print(f"falloff bake: DASK_SCHEDULER_ADDRESS: {exc}", file=sys.stderr)
+            return 2
     if scheduler:
         mode = "dask"
     else:  # one project, or one worker asked for: no pool to start
@@ -109,12 +148,13 @@ def _bake(args: argparse.Namespace) -> int:
             scheduler=scheduler,
             split_vertices=args.split_vertices,
             progress=not args.quiet,
+            connect_timeout=args.connect_timeout,
         )
     except FalloffError as exc:
         print(f"falloff bake: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:  # e.g. an unreachable scheduler or an unwritable output folder
-        print(f"falloff bake: {type(exc).__name__}: {exc}", file=sys.stderr)
+    except OSError as exc:  # e.g. an unwritable output folder
+        print(f"falloff bake: {type(exc).__name__}: {clip(str(exc))}", file=sys.stderr)
         return 2
     print(summary_table(results))
     return 1 if any(r.status == "failed" for r in results) else 0
