@@ -9,6 +9,7 @@ front walks over. A mesh is immutable: its caches never go stale.
 
 from __future__ import annotations
 
+import io
 import itertools
 import os
 import warnings
@@ -22,7 +23,9 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .errors import EmptyMeshError, MeshError, MeshFileError
+from ._files import check_regular, read_regular
+from .errors import EmptyMeshError, MeshError, MeshFileError, clip
+from .meshfile import check_mesh_bytes
 
 if TYPE_CHECKING:
     import trimesh
@@ -32,6 +35,9 @@ EXAMPLES = ("spot",)
 
 _UIDS = itertools.count(1)
 _READABLE = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+_SELF_CONTAINED = (".obj", ".ply", ".stl", ".off")
+#: Largest mesh file read (bytes).
+MAX_FILE_BYTES = 1 << 33
 #: Largest coordinate magnitude and smallest bounding-box diagonal accepted: inside this range every
 #: metric is scale-free (tested from 1e-30 to 1e40); outside, squared lengths overflow or underflow.
 MAX_COORDINATE = 1e40
@@ -106,7 +112,10 @@ class Mesh:
 
     def __init__(self, vertices: Any, faces: Any = (), name: str | None = None) -> None:
         try:
-            v = np.array(vertices, dtype=np.float64)
+            v = np.asarray(vertices)
+            if v.dtype.kind == "c":  # float64 conversion would drop the imaginary part silently
+                raise MeshError("vertices must be real numbers, got complex values; pass the real part if you mean it")
+            v = np.array(v, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise MeshError(f"vertices must be an (n, 3) array of numbers: {exc}") from None
         if v.size == 0:
@@ -164,15 +173,31 @@ class Mesh:
         import trimesh
 
         p = Path(path)
-        if not p.is_file():
-            raise MeshFileError(f"no mesh file at {str(p)!r}: check the path")
-        if p.suffix.lower() not in _READABLE:
+        if not os.path.lexists(p) or os.path.isdir(p):
+            what = " (it is a folder)" if os.path.isdir(p) else ""
+            raise MeshFileError(f"no mesh file at {clip(str(p))!r}{what}: check the path")
+        ext = p.suffix.lower()
+        if ext not in _READABLE:
             raise MeshFileError(
-                f"{p.name}: unknown mesh format {p.suffix!r}; falloff reads {', '.join(_READABLE)}"
+                f"{clip(p.name)}: unknown mesh format {clip(p.suffix, 40)!r}; falloff reads {', '.join(_READABLE)}"
             )
+        source: Any = str(p)
+        if ext in _SELF_CONTAINED:  # read once, checked, and parsed from memory (no second open)
+            data = read_regular(p, "mesh file", MeshFileError, MAX_FILE_BYTES)
+            check_mesh_bytes(data, ext, p.name)
+            source = io.BytesIO(data)
+        else:  # glTF may name other files beside it: trimesh opens them, after this check
+            check_regular(p, "mesh file", MeshFileError)
         try:
             # process=False keeps vertices exactly as stored, so painted indices stay valid.
-            loaded = trimesh.load(str(p), process=False, maintain_order=True, skip_materials=True)
+            loaded = trimesh.load(
+                source,
+                file_type=ext[1:],
+                process=False,
+                maintain_order=True,
+                skip_materials=True,
+                **({} if isinstance(source, str) else {"resolver": None}),
+            )
         except Exception as exc:  # trimesh raises many kinds of errors on broken files
             raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
         if isinstance(loaded, trimesh.Scene):
