@@ -46,9 +46,9 @@ def _locked_mask(locked: Any, k: int) -> np.ndarray:
         return arr.copy()
     if arr.size and arr.dtype.kind not in "iu":
         raise BlendError(f"locked must be a bool mask or column indices, got dtype {arr.dtype}")
+    if arr.size and (arr.min() < -k or arr.max() >= k):  # in the array's own dtype: uint64 never wraps
+        raise BlendError(f"locked column index out of range for {k} deformers: {arr.reshape(-1)[:20].tolist()}")
     idx = arr.astype(np.int64).reshape(-1)
-    if idx.size and (idx.min() < -k or idx.max() >= k):
-        raise BlendError(f"locked column index out of range for {k} deformers: {idx.tolist()}")
     mask = np.zeros(k, dtype=bool)
     mask[idx] = True
     return mask

@@ -20,16 +20,19 @@ from __future__ import annotations
 
 import hashlib
 import json
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._checks import vertex_indices
 from .cvnet import points_of
 from .distance import check_metric, distances_at_pair
-from .errors import ControlError, RegionError
+from .errors import ControlError, RegionError, WarpError, qclip
 from .fmm import FOCAL, UNAFFECTED
-from .regions import Regions, as_indices, resolve_regions
+from .regions import Regions, resolve_regions
+from .warp import KINDS as WARP_KINDS
 from .warp import Warp
 
 if TYPE_CHECKING:
@@ -88,6 +91,8 @@ def _pairs(value: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
         raise RegionError(f"{what} values must be finite numbers")
     if i.size and i.min() < 0:
         raise RegionError(f"{what} index {int(i.min())} is negative")
+    if i.size and i.max() > np.iinfo(np.int64).max:  # uint64 beyond int64 would wrap to negative
+        raise RegionError(f"{what} index {int(i.max())} is out of range")
     i = i.astype(np.int64)
     # Keep the last value given for a repeated index.
     _, last = np.unique(i[::-1], return_index=True)
@@ -108,8 +113,9 @@ class Deformer:
         :mod:`falloff.engine.regions`). Overlap: focal wins.
     metric : {"surface", "edges", "space"}
         Across surface (geodesic), along edges, or through space.
-    warp : Warp, optional
-        Reshapes W; default :meth:`Warp.cubic` (smooth at both ends).
+    warp : Warp or str, optional
+        Reshapes W; default :meth:`Warp.cubic` (smooth at both ends). A kind's name
+        (``"linear"``, ``"cubic"``, ...) stands for that kind with its default points.
     max_weight, min_weight : float
         Weight of the focal region and of the falloff boundary (claims 5 and 6), 0 <= min <= max <= 1.
     offsets, overrides : dict or (indices, values), optional
@@ -137,6 +143,7 @@ class Deformer:
     ) -> None:
         self.revision = 0
         self._cache: dict[str, Any] = {}
+        object.__setattr__(self, "_rigs", weakref.WeakSet())  # filled by Rig.add
         self.name = name
         self._focal = self._selection(focal, "focal")
         self._falloff = self._selection(falloff, "falloff")
@@ -165,14 +172,9 @@ class Deformer:
         if arr.dtype == bool:
             if arr.ndim != 1:
                 raise RegionError(f"{what} mask must be one-dimensional")
-            return as_indices(arr, len(arr), what), len(arr)  # type: ignore[return-value]
-        if arr.size == 0:
-            return np.zeros(0, dtype=np.int64)
-        # Checked against the mesh at evaluation; here only that they are non-negative integers.
-        if np.issubdtype(arr.dtype, np.number) and arr.min() < 0:
-            raise RegionError(f"{what} index {int(arr.min())} is negative; vertex indices start at 0")
-        upper = int(arr.max()) + 1 if np.issubdtype(arr.dtype, np.number) and np.isfinite(arr).all() else 0
-        return as_indices(arr, upper, what)
+            return vertex_indices(arr, None, what), len(arr)  # type: ignore[return-value]
+        # Checked against the mesh at evaluation (check()); here that they are valid indices.
+        return vertex_indices(arr, None, what)
 
     def _touch(self) -> None:
         self.revision += 1
@@ -181,11 +183,26 @@ class Deformer:
         if key == "metric":
             value = check_metric(value)
         elif key == "warp":
+            if isinstance(value, str):  # a warp kind by name: Deformer(warp="cubic")
+                if value not in WARP_KINDS:
+                    raise WarpError(f"unknown warp {qclip(value, 40)}; choose one of {', '.join(WARP_KINDS)}")
+                value = Warp(value)
             if not isinstance(value, Warp):
-                raise TypeError("warp must be a falloff.engine.Warp (e.g. Warp.cubic())")
+                raise WarpError(
+                    f"warp must be a falloff.engine.Warp (e.g. Warp.cubic()) or one of {', '.join(WARP_KINDS)}, "
+                    f"got {type(value).__name__}"
+                )
         elif key == "name":
             if not isinstance(value, str) or not value.strip():
                 raise RegionError("a deformer needs a non-empty name (a str)")
+            try:
+                value.encode("utf-8")
+            except UnicodeEncodeError:
+                raise RegionError(
+                    f"deformer name {qclip(value, 60)} holds a lone surrogate, which no file can store; rename it"
+                ) from None
+            for rig in list(self.__dict__.get("_rigs", ())):  # the rigs holding it keep names unique
+                rig._check_name(self, value)
         elif key == "position" and value is not None:
             try:
                 p = np.asarray(value, dtype=np.float64).ravel()
@@ -302,7 +319,18 @@ class Deformer:
         if self.position is not None:
             return self.position
         pos = getattr(self.control, "position", None)
-        return None if pos is None else np.asarray(pos, dtype=np.float64).reshape(3)
+        if pos is None:
+            return None
+        try:
+            p = np.asarray(pos, dtype=np.float64).reshape(3)
+        except (TypeError, ValueError):
+            p = np.full(3, np.nan)
+        if not np.all(np.isfinite(p)):
+            raise ControlError(
+                f"{self.name}: its control's position is {qclip(pos, 60)}, not three finite numbers (x, y, z); "
+                "fix the control"
+            )
+        return p
 
     # ------------------------------------------------------------------ evaluation
     def check(self, mesh: Mesh) -> None:

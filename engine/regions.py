@@ -26,55 +26,17 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._checks import as_indices, as_mask
 from .cvnet import points_of
 from .errors import RegionError
 
 if TYPE_CHECKING:
     from .mesh import Mesh
 
+__all__ = ["Regions", "as_indices", "as_mask", "resolve_regions"]
+
 # Vertices within this fraction of the mesh size of the farthest distance count as "farthest".
 _TIE = 1e-9
-
-
-def as_indices(selection: Any, n: int, what: str = "region") -> np.ndarray:
-    """Sorted unique int64 indices from ``None``, indices, a range or a bool mask of length n.
-
-    Raises
-    ------
-    RegionError
-        For indices outside ``0..n-1``, a mask of the wrong length, or non-integer values.
-    """
-    if selection is None:
-        return np.zeros(0, dtype=np.int64)
-    if isinstance(selection, range | set | frozenset):
-        selection = sorted(selection)
-    arr = np.asarray(selection)
-    if arr.dtype == bool:
-        if arr.ndim != 1 or len(arr) != n:
-            raise RegionError(
-                f"{what} mask has {arr.size} entries but the mesh has {n} vertices; "
-                "pass a mask per vertex or a list of vertex indices"
-            )
-        return np.flatnonzero(arr).astype(np.int64)
-    if arr.size == 0:
-        return np.zeros(0, dtype=np.int64)
-    arr = arr.ravel()
-    if not np.issubdtype(arr.dtype, np.integer):
-        if not np.issubdtype(arr.dtype, np.floating) or not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
-            raise RegionError(f"{what} must be vertex indices (integers) or a bool mask, got {arr.dtype}")
-    arr = arr.astype(np.int64)
-    lo, hi = int(arr.min()), int(arr.max())
-    if lo < 0 or hi >= n:
-        bad = lo if lo < 0 else hi
-        raise RegionError(f"{what} index {bad} is out of range: the mesh has vertices 0..{n - 1}")
-    return np.unique(arr)
-
-
-def as_mask(selection: Any, n: int, what: str = "region") -> np.ndarray:
-    """(n,) bool mask from indices or a mask (validated like :func:`as_indices`)."""
-    m = np.zeros(n, dtype=bool)
-    m[as_indices(selection, n, what)] = True
-    return m
 
 
 @dataclass(frozen=True)

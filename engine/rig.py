@@ -24,7 +24,6 @@ locked deformer's weights (unlock it first), as Maya and Blender do.
 
 from __future__ import annotations
 
-import colorsys
 import os
 import warnings
 from collections import OrderedDict
@@ -40,10 +39,11 @@ from .blend import blend as blend_weights
 from .controls import Control, control_from_dict
 from .cvnet import points_of
 from .deformer import Deformer
-from .errors import RegionError, RigError, UnknownDeformerError
+from .errors import RegionError, RigError, UnknownDeformerError, qclip
 from .html import write_html
 from .mesh import Mesh
 from .model import Model, coerce_model, is_parametric
+from .palette import PALETTE, default_color, hex_to_rgb, parse_color
 from .regions import as_indices
 from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
@@ -52,75 +52,7 @@ from .warp import Warp
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
 
 
-# Okabe & Ito's colour-blind-safe qualitative palette (minus black), reordered so neighbours
-# differ in hue and lightness; mixes of any two stay distinguishable from every third.
-PALETTE: tuple[str, ...] = (
-    "#E69F00",  # orange
-    "#56B4E9",  # sky blue
-    "#009E73",  # bluish green
-    "#CC79A7",  # reddish purple
-    "#0072B2",  # blue
-    "#D55E00",  # vermillion
-    "#F0E442",  # yellow
-    "#7F3C8D",  # purple (extension)
-)
-
 _KEEP: Any = object()
-
-
-def default_color(index: int, used: Iterable[str] = ()) -> str:
-    """The first palette colour not in ``used``; past the palette, golden-ratio hues.
-
-    Parameters
-    ----------
-    index : int
-        Position of the deformer (used once the palette is exhausted).
-    used : iterable of str
-        Colours already taken ("#rrggbb", any case).
-    """
-    taken = {c.upper() for c in used}
-    for c in PALETTE:
-        if c not in taken:
-            return c
-    k = index
-    while True:
-        h = (0.11 + 0.618033988749895 * k) % 1.0
-        light = (0.45, 0.6, 0.35)[k % 3]
-        r, g, b = colorsys.hls_to_rgb(h, light, 0.75)
-        c = "#{:02X}{:02X}{:02X}".format(*(round(v * 255) for v in (r, g, b)))
-        if c not in taken:
-            return c
-        k += 1
-
-
-def _normalize_color(color: Any) -> str:
-    """'#rrggbb' from a hex string or three floats in [0, 1]."""
-    if isinstance(color, str):
-        s = color.strip()
-        if s.startswith("#"):
-            s = s[1:]
-        if len(s) == 3:
-            s = "".join(ch * 2 for ch in s)
-        try:
-            if len(s) != 6:
-                raise ValueError
-            int(s, 16)
-        except ValueError:
-            raise RigError(f"colour {color!r} is not '#rrggbb'; pass e.g. '#E69F00' or (0.9, 0.6, 0.0)") from None
-        return "#" + s.upper()
-    try:
-        rgb = np.asarray(color, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise RigError(f"colour {color!r} is neither '#rrggbb' nor three numbers in [0, 1]") from None
-    if rgb.shape != (3,) or not np.all(np.isfinite(rgb)) or rgb.min() < 0 or rgb.max() > 1:
-        raise RigError(f"colour {color!r} must be three numbers in [0, 1] (r, g, b) or '#rrggbb'")
-    return "#{:02X}{:02X}{:02X}".format(*(round(float(v) * 255) for v in rgb))
-
-
-def hex_to_rgb(color: str) -> tuple[float, float, float]:
-    """(r, g, b) floats in [0, 1] from '#rrggbb'."""
-    s = _normalize_color(color)[1:]
-    return tuple(int(s[i : i + 2], 16) / 255.0 for i in (0, 2, 4))  # type: ignore[return-value]
 
 
 @dataclass
@@ -286,6 +218,7 @@ class Rig:
         self._observers: list[Callable[[RigChange], Any]] = []
         self._txn: dict | None = None
         self._history_paused = 0
+        self._restoring = False
         # Weight cache: id(deformer) -> OrderedDict[fingerprint -> (n,) array]; plus last revision seen.
         self._cache: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
         self._seen: dict[int, tuple[int, str]] = {}
@@ -405,10 +338,15 @@ class Rig:
         blend, entries = struct
         self._blend = blend
         new = []
-        for d, name, color, hidden, locked in entries:
-            if d.name != name:
-                d.name = name
-            new.append(_Entry(d, color, hidden, locked))
+        self._restoring = True  # a swap of two names passes through a moment where they clash
+        try:
+            for d, name, color, hidden, locked in entries:
+                if d.name != name:
+                    d.name = name
+                d._rigs.add(self)
+                new.append(_Entry(d, color, hidden, locked))
+        finally:
+            self._restoring = False
         self._entries = new
 
     @contextmanager
@@ -600,8 +538,9 @@ class Rig:
         if deformer in self:
             raise RigError(f"deformer {deformer.name!r} is already in this rig")
         if deformer.name in self.names:
-            raise RigError(f"the rig already has a deformer named {deformer.name!r}; pick another name")
-        c = _normalize_color(color) if color is not None else default_color(len(self), (e.color for e in self._entries))
+            raise RigError(f"the rig already has a deformer named {qclip(deformer.name, 80)}; pick another name")
+        deformer._rigs.add(self)
+        c = parse_color(color) if color is not None else default_color(len(self), (e.color for e in self._entries))
         entry = _Entry(deformer, c, bool(hidden), bool(locked))
         with self.transaction(f"add {deformer.name}"):
             pos = len(self._entries) if index is None else int(np.clip(index, 0, len(self._entries)))
@@ -615,6 +554,15 @@ class Rig:
         with self.transaction(f"remove {d.name}"):
             del self._entries[i]
         return d
+
+    def _check_name(self, d: Deformer, new_name: str) -> None:
+        """Called by ``d.name = ...``: names stay unique in the rig, however they are set."""
+        if self._restoring or not any(e.deformer is d for e in self._entries):
+            return
+        if any(e.deformer is not d and e.deformer.name == new_name for e in self._entries):
+            raise RigError(
+                f"the rig already has a deformer named {qclip(new_name, 80)}; pick another name (rig.rename)"
+            )
 
     def rename(self, key: str | int | Deformer, new_name: str) -> None:
         """Rename a deformer (names are unique in a rig; they name the glTF joints)."""
@@ -661,7 +609,7 @@ class Rig:
     def set_color(self, key: str | int | Deformer, color: Any) -> None:
         """Set the display colour ('#rrggbb' or three floats in [0, 1])."""
         e = self._entry(key)
-        c = _normalize_color(color)
+        c = parse_color(color)
         with self.transaction(f"colour {e.deformer.name}"):
             e.color = c
 

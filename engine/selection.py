@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._checks import as_mask
 from .errors import RegionError
 
 if TYPE_CHECKING:
@@ -42,20 +43,7 @@ __all__ = [
 
 def _mask(mesh: Mesh, selection: Any) -> np.ndarray:
     """Return ``selection`` (bool mask, indices or None) as a bool mask of length n."""
-    n = mesh.n_vertices
-    if selection is None:
-        return np.zeros(n, dtype=bool)
-    arr = np.asarray(selection)
-    if arr.dtype == bool:
-        if arr.shape != (n,):
-            raise RegionError(f"a selection mask must have one entry per vertex ({n}), got shape {arr.shape}")
-        return arr.copy()
-    idx = arr.astype(np.int64).ravel()
-    if idx.size and (idx.min() < 0 or idx.max() >= n):
-        raise RegionError(f"selection indices must be in [0, {n}); got {idx.min()}..{idx.max()}")
-    out = np.zeros(n, dtype=bool)
-    out[idx] = True
-    return out
+    return as_mask(selection, mesh.n_vertices, "selection")
 
 
 def nearest_vertex(mesh: Mesh, point: Any, face: int | None = None) -> int:

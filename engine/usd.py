@@ -25,7 +25,13 @@ __all__ = ["write_usda"]
 
 
 def _usd_name(name: str, used: set[str]) -> str:
-    s = "".join(c if c.isalnum() or c == "_" else "_" for c in name) or "_"
+    """An ASCII identifier for ``name``, unique among ``used`` (which it joins).
+
+    ASCII only: older USD releases reject other identifiers, and ``json.dumps`` would write
+    ``\\u00e9`` escapes that USD reads as the letters ``u00e9``, so ``"é"`` and a deformer named
+    ``"u00e9"`` would share a joint. The deformers' real names are kept beside the joints.
+    """
+    s = "".join(c if c.isascii() and (c.isalnum() or c == "_") else "_" for c in name) or "_"
     if s[0].isdigit():
         s = "_" + s
     base, k = s, 1
@@ -83,6 +89,9 @@ def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
         '    def Skeleton "Skel"',
         "    {",
         "        uniform token[] joints = [" + ", ".join(json.dumps(j) for j in [root, *names]) + "]",
+        "        custom string[] falloff:deformerNames = ["
+        + ", ".join(json.dumps(n, ensure_ascii=False) for n in rig.names)
+        + "]",
         "        uniform matrix4d[] bindTransforms = [" + ", ".join(bind) + "]",
         "        uniform matrix4d[] restTransforms = [" + ", ".join(rest) + "]",
         "    }",

@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
+from falloff.engine.errors import WarpError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
@@ -231,8 +232,12 @@ def test_region_errors(fig5c):
         Deformer("x", focal=np.ones(5, bool)).weights(mesh)
     with pytest.raises(ValueError, match="unknown metric"):
         Deformer("x", metric="taxicab")
-    with pytest.raises(TypeError, match="Warp"):
-        Deformer("x", warp="cubic")
+    # A warp kind by name is that kind (issue 14: it raised a bare TypeError); anything else is a WarpError.
+    assert Deformer("x", warp="cubic").warp == Warp.cubic()
+    with pytest.raises(WarpError, match="unknown warp 'cubik'"):
+        Deformer("x", warp="cubik")
+    with pytest.raises(WarpError, match="got int"):
+        Deformer("x", warp=3)
 
 
 def test_nothing_painted_gives_zero_weights(fig5c):

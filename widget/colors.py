@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from falloff.engine.palette import hex_to_rgb as engine_hex_to_rgb
 
 #: Color of vertices no deformer touches (a light clay gray).
 UNAFFECTED = (0.80, 0.80, 0.78)
@@ -27,14 +28,12 @@ DARK = (0.08, 0.08, 0.10)
 
 
 def hex_to_rgb(color: str | Sequence[float]) -> np.ndarray:
-    """Parse ``"#rrggbb"`` / ``"#rgb"`` (or pass through an RGB triple in [0, 1])."""
+    """Parse ``"#rrggbb"`` / ``"#rgb"`` (or pass through an RGB triple in [0, 1]).
+
+    Strings go through the engine's one colour parser (:func:`falloff.engine.palette.parse_color`).
+    """
     if isinstance(color, str):
-        s = color.strip().lstrip("#")
-        if len(s) == 3:
-            s = "".join(c * 2 for c in s)
-        if len(s) != 6:
-            raise ValueError(f"expected a color like '#ff8800', got {color!r}")
-        return np.array([int(s[i : i + 2], 16) / 255.0 for i in (0, 2, 4)])
+        return np.array(engine_hex_to_rgb(color))
     rgb = np.asarray(color, dtype=np.float64).reshape(3)
     return np.clip(rgb, 0.0, 1.0)
 
