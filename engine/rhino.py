@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ._files import atomic_write
 from .errors import NurbsFileError
 
 
@@ -180,11 +181,9 @@ def write_3dm(path: str | os.PathLike[str], models: list[dict[str, Any]]) -> Non
         attrs.Name = d["name"]
         add(geo, attrs)
     p = Path(os.fspath(path))
-    tmp = p.with_name(f".{p.name}.tmp")
-    try:
-        if not f.Write(str(tmp), 7):
+
+    def fill(tmp: str) -> None:
+        if not f.Write(tmp, 7):
             raise NurbsFileError(f"rhino3dm could not write {p}; check the folder exists and is writable")
-        os.replace(tmp, p)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+
+    atomic_write(p, fill, NurbsFileError)  # the one atomic write (engine/_files.py)
