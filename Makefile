@@ -6,7 +6,7 @@ PY      := $(VENV)/bin/python
 PYTHON  ?= python3
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab test setup browser node-tools lint bench demo clean
+.PHONY: lab test setup warm app browser node-tools lint bench demo clean
 
 # The environment: one venv with the project (editable) and its lab and test extras.
 $(VENV)/.installed: pyproject.toml
@@ -16,6 +16,10 @@ $(VENV)/.installed: pyproject.toml
 	touch $@
 
 setup: $(VENV)/.installed
+
+# Compile the numba kernels into their cache now, so the first brush stroke does not wait ~4 s.
+warm: setup
+	$(PY) -m falloff.engine.warmup
 
 # Chromium for the browser tests. Here (Debian, root) it is the distribution's package; elsewhere
 # Playwright's own download is the ordinary route. FALLOFF_CHROMIUM overrides the path.
@@ -29,13 +33,17 @@ browser:
 node-tools:
 	@[ -d tests/.node/node_modules/gltf-validator ] || sh tests/setup_gltf_validator.sh
 
-lab: setup
+lab: setup warm
 	$(VENV)/bin/jupyter lab $(ROOT_FLAG) --ServerApp.root_dir="$(CURDIR)" --LabApp.default_url=/lab/tree/notebooks/01-quickstart.ipynb
 
 demo: setup
 	$(PY) -m falloff.engine.demo
 
-test: setup browser node-tools
+# The editor as a web page for a class (Voila): make app MESH=path/to/mesh.obj
+app: setup warm
+	$(VENV)/bin/falloff app $(MESH)
+
+test: setup browser node-tools warm
 	$(VENV)/bin/ruff check .
 	$(PY) -m pytest
 

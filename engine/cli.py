@@ -1,4 +1,4 @@
-"""The ``falloff`` command line: ``falloff bake`` (batch export of project files) and ``falloff demo``.
+"""The ``falloff`` command line: ``falloff bake`` (batch export of project files), ``falloff app`` and ``falloff demo``.
 
 ::
 
@@ -6,6 +6,7 @@
     falloff bake 'lib/**/*.falloff' --out baked/ --scheduler tcp://10.0.0.5:8786
     falloff bake face.falloff --out baked/ --target-mesh face_1M.obj      # paint light, bake dense
     falloff bake 'proxy/*.falloff' --out baked/ --target-mesh 'dense/{stem}.obj'
+    falloff app homer.obj                  # the editor as a web page (Voila), for a class
 
 The exit status is 0 when every item was baked or already current, 1 when any failed, 2 for a
 usage error. A progress bar (done / failed / remaining) goes to stderr, the summary table to
@@ -18,6 +19,8 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+
+from .warmup import warm
 
 __all__ = ["build_parser", "main"]
 
@@ -117,7 +120,33 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     sub.add_parser("demo", help="print weights on the shipped cow")
+    a = sub.add_parser(
+        "app",
+        help="the weight editor as a web page (Voila), for a class",
+        description="Serve the weight editor on a mesh or project (spot, the cow, by default) as a local web page, "
+        "with buttons to open your own mesh, save, and download the project, glTF, weights and an HTML page.",
+    )
+    a.add_argument("source", nargs="?", default=None, metavar="MESH | PROJECT",
+                   help="OBJ, PLY, STL, OFF or GLB mesh, or a .falloff project (default: spot)")
+    a.add_argument("--port", type=_positive, default=None, metavar="N",
+                   help="localhost port (default: 8866 or the next free one)")
+    a.add_argument("--no-browser", action="store_true", help="only print the address, do not open a browser")
     return p
+
+
+def _app(args: argparse.Namespace) -> int:
+    from .errors import FalloffError
+
+    try:  # the widget and Voila are optional: the engine never imports Jupyter
+        from falloff.widget.serve import serve
+    except ImportError as exc:
+        print(f"falloff app: needs the widget and Voila (pip install 'falloff[lab]'): {exc}", file=sys.stderr)
+        return 2
+    try:
+        return serve(args.source, port=args.port, open_browser=not args.no_browser)
+    except FalloffError as exc:
+        print(f"falloff app: {exc}", file=sys.stderr)
+        return 2
 
 
 def _bake(args: argparse.Namespace) -> int:
@@ -163,6 +192,9 @@ def _bake(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``falloff`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
+    warm()  # numba's cache: compiled once here, loaded in a blink by every later command and worker
+    if args.command == "app":
+        return _app(args)
     if args.command == "demo":
         from .demo import main as demo
 

@@ -35,6 +35,8 @@ def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
         "m = e.Mesh.example('spot'); print(m.n_vertices)\n"
         "import falloff.engine.html as h\n"  # the page's viewer ships as package data
         "assert 'function pick' in h.render_html(e.Rig(m))\n"
+        "from importlib import resources\n"  # and the app's notebook, which Voila serves
+        "assert 'FalloffApp' in resources.files('falloff.widget').joinpath('data', 'app.ipynb').read_text()\n"
     )
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([str(py), "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
