@@ -32,7 +32,8 @@ CSS = """
 .falloff-editor .falloff-title { font-size: 15px; font-weight: 600; }
 .falloff-editor .falloff-status { font-size: 12px; color: #333; }
 .falloff-editor .falloff-readout { font-family: var(--jp-code-font-family, monospace); font-size: 12px;
-  height: 38px; overflow: hidden; white-space: nowrap; text-overflow: ellipsis; }
+  height: 44px; line-height: 18px; overflow: hidden; white-space: nowrap; text-overflow: ellipsis; }
+.falloff-editor .falloff-radius-label { white-space: nowrap; }
 .falloff-editor .falloff-viewport { border: 1px solid #c8ccd2; border-radius: 3px; }
 .falloff-editor .falloff-grip { cursor: nwse-resize; user-select: none; color: #889; font-size: 12px; }
 .falloff-editor .widget-toggle-buttons .widget-toggle-button { padding: 0 4px; }
@@ -157,7 +158,7 @@ def build(ed: WeightEditor) -> list[W.Widget]:
         tooltip="Brush radius in mesh units ([ and ] change it)",
     )
     ed.radius.add_class("falloff-radius")
-    ed.radius_label = W.HTML(layout=W.Layout(width="150px"))
+    ed.radius_label = W.HTML(layout=W.Layout(width="190px"))
     ed.radius_label.add_class("falloff-radius-label")
     ed.brush_buttons = _toggles(
         BRUSHES,
@@ -218,7 +219,7 @@ def build(ed: WeightEditor) -> list[W.Widget]:
         description="Symmetry X",
         icon="arrows-h",
         tooltip="Every edit also acts at the mirror image across the mesh's centre plane [X]",
-        layout=W.Layout(width="116px"),
+        layout=W.Layout(width="128px"),
     )
     ed.symmetry_button.add_class("falloff-symmetry")
     ed.mirror_button = _button(
