@@ -294,8 +294,9 @@ class WeightEditor(W.VBox):
         r = float(self.radius.value)
         share = 100.0 * r / (float(self.mesh.scale) or 1.0)
         self.radius_label.value = (
-            f"<span style='font-size:12px;color:#555;white-space:nowrap' title='mesh units; share of the mesh size (bounding-box "
-            f"diagonal)'>{r:.3g} units · {share:.1f} % of size</span>"
+            "<span style='font-size:12px;color:#555;white-space:nowrap' "
+            "title='mesh units; share of the mesh size (bounding-box diagonal)'>"
+            f"{r:.3g} units · {share:.1f} % of size</span>"
         )
         self._update_status()
 
