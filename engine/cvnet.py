@@ -46,6 +46,29 @@ def grid_edges(nu: int, nv: int) -> np.ndarray:
     return np.concatenate([along_u, along_v])
 
 
+def coincident_pairs(points: np.ndarray, rel_tol: float = 1e-9) -> np.ndarray:
+    """(k, 2) pairs of points at the same place (a closed surface's seam, a sphere's pole).
+
+    A closed NURBS surface repeats its seam's control points (Rhino's cylinders, revolutions,
+    spheres): joining the twins in the net lets regions and fronts cross the seam.
+    """
+    P = np.asarray(points, dtype=np.float64)
+    scale = float(np.linalg.norm(P.max(axis=0) - P.min(axis=0))) if len(P) else 0.0
+    pairs = cKDTree(P).query_pairs(max(rel_tol * scale, 1e-300), output_type="ndarray")
+    return np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def weld_labels(points: np.ndarray, rel_tol: float = 1e-9) -> np.ndarray:
+    """(n,) for each point the index (0..m-1) of its welded copy: points at the same place share one."""
+    n = len(points)
+    pairs = coincident_pairs(points, rel_tol)
+    if not len(pairs):
+        return np.arange(n, dtype=np.int64)
+    g = sp.coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
+    _, labels = connected_components(g, directed=False)
+    return labels.astype(np.int64)
+
+
 def polygon_edges(n: int) -> np.ndarray:
     """(n - 1, 2) segments of an open control polygon."""
     i = np.arange(n - 1, dtype=np.int64)

@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from .cvnet import weld_labels
 from .fmm import Marcher
 from .mesh import DegenerateFacesWarning, Mesh
 
@@ -62,14 +63,26 @@ class GrevilleMarcher:
     """
 
     def __init__(self, points: np.ndarray, iu: np.ndarray, iv: np.ndarray, name: str = "surface") -> None:
-        self.mesh = grid_mesh(points, f"{name} (distance tessellation)")
-        self._mv = points.shape[1]
+        mu, mv, _ = points.shape
+        flat = points.reshape(-1, 3)
+        # A closed surface (seam) or a pole evaluates to the same place from several grid vertices:
+        # weld them so the fronts cross the seam and meet at the pole.
+        self._label = weld_labels(flat)
+        m = int(self._label.max()) + 1
+        welded = np.zeros((m, 3))
+        welded[self._label] = flat
+        faces = self._label[grid_faces(mu, mv)]
+        keep = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DegenerateFacesWarning)
+            self.mesh = Mesh(welded, faces[keep], name=f"{name} (distance tessellation)")
+        self._mv = mv
         self._iu = np.asarray(iu, dtype=np.int64)
         self._iv = np.asarray(iv, dtype=np.int64)
         self._nu, self._nv = len(self._iu), len(self._iv)
         self._n = self._nu * self._nv
         # tessellation vertex of each control point's Greville point, C order
-        self.cv_vertex = (self._iu[:, None] * self._mv + self._iv[None, :]).ravel()
+        self.cv_vertex = self._label[(self._iu[:, None] * self._mv + self._iv[None, :]).ravel()]
         self._marcher: Marcher = self.mesh.marcher
 
     def seeds(self, sources: np.ndarray, initial: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -90,7 +103,7 @@ class GrevilleMarcher:
         is_src[src] = True
         d_cv = np.full(self._n, np.inf)
         np.minimum.at(d_cv, src, d_src)
-        verts = [self.cv_vertex[src]]
+        verts = [self.cv_vertex[src]]  # welded indices; the lines below are mapped through the weld
         dists = [d_src]
         i, j = np.divmod(src, self._nv)
         for di, dj in ((1, 0), (0, 1)):
@@ -109,7 +122,7 @@ class GrevilleMarcher:
                     cols = np.arange(self._iv[pj], self._iv[qj] + 1)
                     line = self._iu[pi] * self._mv + cols
                 f = np.linspace(0.0, 1.0, len(line))
-                verts.append(line)
+                verts.append(self._label[line])
                 dists.append((1.0 - f) * d_cv[p] + f * d_cv[q])
         v = np.concatenate(verts)
         d = np.concatenate(dists)

@@ -26,7 +26,7 @@ from scipy.interpolate import BSpline
 from scipy.spatial import cKDTree
 
 from . import bspline, rhino
-from .cvnet import ControlNet, grid_edges, path_marcher, polygon_edges
+from .cvnet import ControlNet, coincident_pairs, grid_edges, path_marcher, polygon_edges
 from .errors import NurbsError
 from .greville import GrevilleMarcher, grid_mesh
 from .mesh import MAX_COORDINATE, Mesh
@@ -34,8 +34,8 @@ from .mesh import MAX_COORDINATE, Mesh
 __all__ = ["NurbsSurface", "SplineCurve", "Tessellation"]
 
 # Distance tessellation: each interval between neighbouring Greville or knot parameters is cut
-# into enough pieces for about this many samples per direction (at least 2 pieces, at most 16).
-_DISTANCE_SAMPLES = 160
+# into enough pieces for about this many samples per direction (at least 2 pieces, at most 32).
+_DISTANCE_SAMPLES = 256
 
 
 def _control_points(value: Any, ndim: int, what: str) -> np.ndarray:
@@ -90,7 +90,7 @@ def _distance_parameters(knots: np.ndarray, degree: int) -> tuple[np.ndarray, np
     lo, hi = bspline.domain(knots, degree)
     inner = knots[(knots > lo) & (knots < hi)]
     breaks = np.unique(np.r_[g, inner, lo, hi])
-    per = int(np.clip(np.ceil(_DISTANCE_SAMPLES / max(len(breaks) - 1, 1)), 2, 16))
+    per = int(np.clip(np.ceil(_DISTANCE_SAMPLES / max(len(breaks) - 1, 1)), 2, 32))
     x, at = _samples(breaks, per)
     return x, at[np.searchsorted(breaks, g)]
 
@@ -401,7 +401,8 @@ class NurbsSurface(_Parametric):
         return GrevilleMarcher(self.evaluate_grid(us, vs), iu, iv, name=self.name)
 
     def _net_edges(self) -> np.ndarray:
-        return grid_edges(*self.shape)
+        # the net's rows and columns, and zero-length links between CVs at the same place (a seam)
+        return np.concatenate([grid_edges(*self.shape), coincident_pairs(self.points)])
 
     def _net_cells(self) -> int:
         nu, nv = self.shape

@@ -60,7 +60,7 @@ def _full_knots(onx: Any) -> list[float]:
     return [k[0], *k, k[-1]]
 
 
-def _surface_dict(s: Any, name: str) -> dict[str, Any]:
+def surface_dict(s: Any, name: str) -> dict[str, Any]:
     nu, nv = s.Points.CountU, s.Points.CountV
     P = np.zeros((nu, nv, 3))
     w = np.ones((nu, nv))
@@ -79,7 +79,7 @@ def _surface_dict(s: Any, name: str) -> dict[str, Any]:
     }
 
 
-def _curve_dict(c: Any, name: str) -> dict[str, Any]:
+def curve_dict(c: Any, name: str) -> dict[str, Any]:
     n = len(c.Points)
     P = np.zeros((n, 3))
     w = np.ones(n)
@@ -129,7 +129,7 @@ def read_3dm(path: str | os.PathLike[str], kind: str = "surface", name: str | No
         if geo is None:
             continue
         label = label or p.stem
-        return _surface_dict(geo, label) if kind == "surface" else _curve_dict(geo, label)
+        return surface_dict(geo, label) if kind == "surface" else curve_dict(geo, label)
     which = f"named {name!r} " if name is not None else ""
     raise NurbsFileError(
         f"{p.name} has no {kind} {which}(objects: {', '.join(map(repr, names)) or 'none'}); "

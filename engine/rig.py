@@ -1071,6 +1071,11 @@ class Rig:
 
     def export_html(self, path: str | os.PathLike[str], *, title: str | None = None) -> None:
         """Write one self-contained HTML page of this rig that opens offline (see :mod:`falloff.engine.html`)."""
+        if self.is_parametric:
+            raise RigError(
+                f"the HTML page shows a mesh's regions per vertex; this rig holds a {type(self.model).__name__}: "
+                "export_gltf writes its tessellated surface skinned by the CV weights, which any glTF viewer shows"
+            )
         write_html(path, self, title=title)
 
     def joint_positions(self) -> np.ndarray:

@@ -9,7 +9,7 @@ import sqlite3
 import numpy as np
 import pygltflib
 import pytest
-from falloff.engine import Deformer, Mesh, NurbsSurface, ProjectFileError, Rig, SplineCurve, Warp
+from falloff.engine import Deformer, Mesh, NurbsSurface, ProjectFileError, Rig, RigError, SplineCurve, Warp
 from falloff.engine.bake import bake
 from falloff.engine.cli import main
 from falloff.engine.controls import MatrixControl
@@ -183,3 +183,8 @@ def test_the_cli_bakes_a_parametric_project(tmp_path):
                  "-j", "1"]) == 0
     w, _ = read_npz(tmp_path / "o" / "hood.npz", n_vertices=rig.model.n_points)
     np.testing.assert_allclose(w, rig.weights(), atol=1e-12)
+
+
+def test_the_html_page_says_it_needs_a_mesh(tmp_path):
+    with pytest.raises(RigError, match="export_gltf writes its tessellated surface"):
+        _surface_rig().export_html(tmp_path / "x.html")

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import rhino3dm
 from falloff.engine import Deformer, NurbsSurface, RegionError, Rig, SplineCurve, Warp, distance_field
 from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
 from geomdl import BSpline
+
+from falloff.engine import rhino
 
 from .nurbs_geometry import circle_arc_curve, flat_plane, half_cylinder
 
@@ -196,3 +199,29 @@ def test_rig_on_a_curve_and_from_a_3dm_path(tmp_path):
     assert isinstance(posed, SplineCurve)
     assert posed.evaluate(posed.domain[1])[2] == pytest.approx(1.0)  # the clamped end follows its CV
     assert posed.evaluate(posed.domain[0])[2] == pytest.approx(0.0)
+
+
+def test_a_closed_cylinder_from_rhino_is_crossed_at_its_seam():
+    """Rhino's cylinder repeats its seam CVs (columns 0 and 8 coincide): fronts and the net cross it."""
+    R = 2.0
+    rh = rhino3dm.NurbsSurface.CreateFromCylinder(rhino3dm.Cylinder(rhino3dm.Circle(R), 3.0))
+    cyl = NurbsSurface.from_dict(rhino.surface_dict(rh, "cylinder"))
+    assert cyl.shape == (9, 2) and np.allclose(cyl.control_points[0], cyl.control_points[8])
+    col = np.arange(18) // 2  # CV column k: its Greville point is at 45 k degrees
+    start = np.flatnonzero(col == 1)
+    d = distance_field(cyl, start, "surface")
+    # from 45 degrees to 315 degrees the short way is across the seam: an arc of 90 degrees
+    assert np.allclose(d[col == 7], R * np.pi / 2, rtol=1e-4)
+    assert np.allclose(d[col == 3], R * np.pi / 2, rtol=1e-4)
+    e = distance_field(cyl, start, "edges")
+    # Rhino's circle: four rational quarter arcs, corner CVs on the tangent square: each net step
+    # (arc end to corner) is R tan(45 deg) = R; the seam's twins are 0 apart
+    step = R
+    assert np.allclose(e[col == 7], 2 * step) and np.allclose(e[col == 0], step) and np.allclose(e[col == 8], step)
+    # a dab on the seam takes both twins (their Greville points coincide), so the region closes
+    picked = cyl.cvs_near(cyl.greville_points()[0], 1e-6)
+    assert set(np.flatnonzero(picked)) == {0, 16}
+    w = Deformer("seam", focal=(col == 0) | (col == 8), falloff=(col >= 1) & (col <= 7), warp=Warp.linear()).weights(cyl)
+    assert np.allclose(w[col == 7], w[col == 1]) and np.allclose(w[col == 2], w[col == 6])
+    # inferred unaffected side: the farthest CVs across the surface, at 180 degrees
+    assert np.allclose(w[col == 4], 0.0) and np.allclose(w[col == 2], 0.5, atol=1e-3)
