@@ -5,11 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rhino3dm
-from falloff.engine import Deformer, NurbsSurface, RegionError, Rig, SplineCurve, Warp, distance_field
+from falloff.engine import Deformer, NurbsSurface, RegionError, Rig, SplineCurve, Warp, distance_field, rhino
 from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
 from geomdl import BSpline
-
-from falloff.engine import rhino
 
 from .nurbs_geometry import circle_arc_curve, flat_plane, half_cylinder
 
@@ -221,7 +219,8 @@ def test_a_closed_cylinder_from_rhino_is_crossed_at_its_seam():
     # a dab on the seam takes both twins (their Greville points coincide), so the region closes
     picked = cyl.cvs_near(cyl.greville_points()[0], 1e-6)
     assert set(np.flatnonzero(picked)) == {0, 16}
-    w = Deformer("seam", focal=(col == 0) | (col == 8), falloff=(col >= 1) & (col <= 7), warp=Warp.linear()).weights(cyl)
+    seam = Deformer("seam", focal=(col == 0) | (col == 8), falloff=(col >= 1) & (col <= 7), warp=Warp.linear())
+    w = seam.weights(cyl)
     assert np.allclose(w[col == 7], w[col == 1]) and np.allclose(w[col == 2], w[col == 6])
     # inferred unaffected side: the farthest CVs across the surface, at 180 degrees
     assert np.allclose(w[col == 4], 0.0) and np.allclose(w[col == 2], 0.5, atol=1e-3)
