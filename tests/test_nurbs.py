@@ -7,6 +7,8 @@ import pytest
 import rhino3dm
 from falloff.engine import NurbsError, NurbsFileError, NurbsSurface, SplineCurve
 from geomdl import NURBS
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from .nurbs_geometry import half_cylinder
 
@@ -205,3 +207,32 @@ def test_bad_3dm_files(tmp_path):
     SplineCurve([[0, 0, 0], [1, 0, 0]], degree=1).save(tmp_path / "line.3dm")
     with pytest.raises(NurbsFileError, match="has no surface"):
         NurbsSurface.load(tmp_path / "line.3dm")
+
+
+_numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32), st.integers(-5, 5))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    nu=st.integers(0, 6), nv=st.integers(0, 6), p=st.integers(-1, 5), q=st.integers(-1, 5),
+    ku=st.none() | st.lists(_numbers, max_size=14), kv=st.none() | st.lists(_numbers, max_size=14),
+    w=st.none() | _numbers, nan=st.booleans(),
+)
+def test_any_input_builds_a_surface_or_says_why(nu, nv, p, q, ku, kv, w, nan):
+    """Whatever shapes, degrees, knots and weights: a valid surface, or a NurbsError; nothing else."""
+    P = np.random.default_rng(nu * 7 + nv).normal(size=(nu, nv, 3))
+    if nan and P.size:
+        P[0, 0, 0] = np.nan
+    weights = None if w is None else np.full((nu, nv), w, dtype=float)
+    try:
+        srf = NurbsSurface(P, degree=(p, q), knots=(ku, kv), weights=weights)
+    except NurbsError as exc:
+        assert str(exc)
+        return
+    (u0, u1), (v0, v1) = srf.domain
+    pts = srf.evaluate(np.linspace(u0, u1, 5), np.linspace(v0, v1, 5))
+    assert np.isfinite(pts).all()
+    # inside the control points' convex hull, hence their bounding box (positive weights)
+    lo, hi = srf.points.min(axis=0), srf.points.max(axis=0)
+    tol = 1e-9 * (1 + np.abs(srf.points).max())
+    assert (pts >= lo - tol).all() and (pts <= hi + tol).all()
