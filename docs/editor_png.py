@@ -10,6 +10,8 @@ the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chr
 
 from __future__ import annotations
 
+import base64
+import json
 import os
 import shutil
 import subprocess
@@ -88,8 +90,24 @@ def main() -> int:
                 proc.wait(timeout=15)
             except subprocess.TimeoutExpired:
                 proc.kill()
-    print(f"wrote {OUT.relative_to(ROOT)}")
+    embed_in_quickstart(OUT)
+    print(f"wrote {OUT.relative_to(ROOT)} and its copy inside notebooks/{NOTEBOOK}")
     return 0
+
+
+def embed_in_quickstart(png: Path) -> None:
+    """Put the screenshot into the quickstart as a cell attachment.
+
+    A ``../docs/editor.png`` link points outside the notebook's folder: Voila answers it with a
+    404 and its page never finished loading. An attachment travels inside the notebook.
+    """
+    path = ROOT / "notebooks" / NOTEBOOK
+    nb = json.loads(path.read_text(encoding="utf-8"))
+    data = base64.b64encode(png.read_bytes()).decode("ascii")
+    for cell in nb["cells"]:
+        if cell["cell_type"] == "markdown" and "attachment:editor.png" in "".join(cell["source"]):
+            cell["attachments"] = {"editor.png": {"image/png": data}}
+    path.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":
