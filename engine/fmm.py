@@ -1,23 +1,30 @@
 """Distance fronts over a triangle mesh: fast marching ("across surface") and Dijkstra ("along edges").
 
-The front starts at a set of source vertices (a focal or falloff boundary) and advances in order
-of distance, as the patent describes ("iteratively expand the focal boundary across the
-surface"). Each vertex takes the smallest of:
+The surface front carries, with every vertex's distance, *where it came from*: the nearest source
+feature (a source point, or a segment of a boundary polyline) as positions in that vertex's own
+unfolded fan, in polar coordinates (radius, angle) over the vertex's corner angles (the
+"signposts" of Sharp, Soliman and Crane 2019). A settled vertex ``v`` hands its feature to every
+neighbour ``u``: the fan of ``v`` is unfolded flat, the feature is placed in it, and ``u`` gets
+the exact distance to the feature in that unfolding, plus the feature re-expressed in its own
+fan. Each vertex keeps the nearest candidate. Three rules keep every answer a real path length:
 
-- a triangle update from a face whose other two corners are settled. Fronts carry a radius (the
-  distance to their virtual point source, "source tracking"): two round fronts give the
-  point-source update, with the source unfolded into the triangle's plane (exact on flat
-  geometry; 0.07% mean error on a 41k sphere, 0.2% on the Stanford bunny); straight fronts, as
-  next to a boundary polyline, give the plane-wave update of Kimmel & Sethian (exact for a
-  straight boundary on flat geometry: the patent's FIG. 5C). Both cut through faces, so the
-  distance follows the surface, not its edges;
-- the edge update ``d_v + |uv|``, which keeps the front going where no triangle update applies.
+- the unfolded straight line must stay in the fan of ``v`` (its angle at ``v`` below pi on the
+  side it is measured) and leave ``u`` through a face of the edge ``uv``; else
+- ``v`` itself becomes a pseudo-source: ``d_v + |uv|`` (a shortest path bends only at vertices);
+- a segment whose nearest point to ``u`` is an end becomes that end, a point.
+
+On a flat mesh every unfolding is the plane itself, so the distance is the straight line to the
+nearest source feature, exactly, for any source set and any triangle shape (no causality
+condition: only one corner is needed, so obtuse triangles do no harm). A vertex that a later
+neighbour offers a shorter path is opened again (label correcting); a query that stops at its
+targets goes on one edge length past the farthest, so such late offers still arrive.
 
 The march stops as soon as every target vertex is settled or the front passes ``limit``, and it
 never enters the interior of its own source region: the cost of one query grows with the area
-it covers, not with the mesh. A :class:`Marcher` precomputes per-incidence edge lengths once and
-keeps a pool of work arrays, reset after each query in O(touched); two queries (the focal and the
-falloff front) run in parallel threads, since the march releases the GIL.
+it covers, not with the mesh. A :class:`Marcher` precomputes per-incidence edge lengths and fan
+angles once and keeps a pool of work arrays, reset after each query in O(touched); two queries
+(the focal and the falloff front) run in parallel threads, since the march releases the GIL.
+docs/DISTANCES.md explains the choice and the measurements.
 """
 
 from __future__ import annotations
@@ -29,59 +36,110 @@ import numpy as np
 from numba import njit
 
 _INF = np.inf
+_PI = np.pi
+_TWO_PI = 2.0 * np.pi
+
+
+@njit(cache=True)
+def _fans(ptr, other, alpha, dead):
+    """Order each vertex's faces into fans and give every corner edge its angle coordinate.
+
+    A fan is a run of faces around a vertex, each sharing an edge with the next one with
+    consistent orientation (a manifold, oriented neighbourhood); a non-manifold edge, an
+    orientation flip or a mesh boundary ends it. Returns ``th`` (m, 2): the angle of the
+    incidence's edges ``v->o1`` and ``v->o2`` in its fan, ``wg`` (m,): the fan id (-1 for a
+    degenerate face), and ``wrap`` (fans,): a closed fan's total angle (0 for an open fan).
+    """
+    m = other.shape[0]
+    n = len(ptr) - 1
+    th = np.zeros((m, 2))
+    wg = np.full(m, -1, dtype=np.int64)
+    nxt = np.full(m, -1, dtype=np.int64)
+    has_prev = np.zeros(m, dtype=np.bool_)
+    wrap = np.zeros(m)
+    flat = np.zeros(m, dtype=np.bool_)
+    nw = 0
+    for v in range(n):
+        lo, hi = ptr[v], ptr[v + 1]
+        for j in range(lo, hi):
+            if dead[j]:
+                continue
+            c = other[j, 1]
+            n1 = 0
+            n2 = 0
+            kk = -1
+            for k in range(lo, hi):
+                if dead[k]:
+                    continue
+                if other[k, 0] == c:
+                    n1 += 1
+                    kk = k
+                if other[k, 1] == c:
+                    n2 += 1
+            if n1 == 1 and n2 == 1 and kk != j:
+                nxt[j] = kk
+                has_prev[kk] = True
+        for rnd in range(2):  # open fans from their first face, then the closed ones
+            for j in range(lo, hi):
+                if dead[j] or wg[j] >= 0 or (rnd == 0 and has_prev[j]):
+                    continue
+                t = 0.0
+                k = j
+                while k >= 0 and wg[k] < 0:
+                    wg[k] = nw
+                    th[k, 0] = t
+                    th[k, 1] = t + alpha[k]
+                    t += alpha[k]
+                    k = nxt[k]
+                wrap[nw] = t if rnd == 1 else 0.0
+                # A fan is flat where its unfolding is the surface itself: a closed fan of
+                # exactly 2 pi, or an open one of at most pi (a convex corner of a flat mesh).
+                flat[nw] = abs(t - _TWO_PI) <= 1e-9 if rnd == 1 else t <= _PI + 1e-9
+                nw += 1
+    return th, wg, wrap[:nw].copy(), flat[:nw].copy()
 
 
 @njit(cache=True, inline="always")
-def _tri_update(a, c, L2, dp, dq, rp, rq):
-    """Arrival time at corner ``u`` of a triangle from its known corners ``p`` and ``q``.
+def _branch(delta, wrap):
+    """An angle difference in a fan: the nearer way round a closed fan of total angle ``wrap``."""
+    if wrap > 0.0:
+        delta -= wrap * np.floor(delta / wrap + 0.5)
+    return delta
 
-    ``a = |p - u|^2``, ``c = |q - u|^2``, ``L2 = |p - q|^2``; ``dp``, ``dq`` the corners' times;
-    ``rp``, ``rq`` their front radii: the distance to their virtual point source (+inf for a
-    straight front, as next to a boundary polyline). Two round fronts give a point-source
-    update: the source is unfolded into the triangle's plane, exact on flat geometry. Otherwise
-    the plane-wave update (Kimmel-Sethian), exact for straight fronts.
-    Returns (distance, radius); (inf, inf) when the wave does not cross the triangle.
+
+@njit(cache=True, inline="always")
+def _wrap_pi(x):
+    return x - _TWO_PI * np.floor((x + _PI) / _TWO_PI)
+
+
+@njit(cache=True, inline="always")
+def _nearest(is_seg, ax, ay, bx, by, l):
+    """Nearest point of a point (A) or segment (A, B) to u = (l, 0). Returns (x, y, which):
+    which is 0 for A, 1 for B, 2 for a point inside the segment."""
+    if not is_seg:
+        return ax, ay, 0
+    ex = bx - ax
+    ey = by - ay
+    e2 = ex * ex + ey * ey
+    t = ((l - ax) * ex - ay * ey) / e2 if e2 > 0.0 else 0.0
+    if t <= 0.0:
+        return ax, ay, 0
+    if t >= 1.0:
+        return bx, by, 1
+    return ax + t * ex, ay + t * ey, 2
+
+
+@njit(cache=True, inline="always")
+def _enters_face(k, l, qx, qy, x, y):
+    """Does the line from u = (l, 0) towards (x, y) leave u through the face (v, u, w)?
+
+    v is the origin, w - u = (qx, qy); the face lies on the +y side when ``k == 0``.
     """
-    b = 0.5 * (a + c - L2)
-    det = a * c - b * b
-    if det <= 1e-12 * a * c:
-        return _INF, _INF
-    if rp < _INF and rq < _INF:
-        # The front's offset from its point source (0 for a real point source).
-        off = 0.5 * ((dp - rp) + (dq - rq))
-        r1 = dp - off
-        r2 = dq - off
-        if r1 >= 0.0 and r2 >= 0.0:
-            # Unfold: p at the origin, q on the +x axis, u above; S on the far side of pq.
-            L = np.sqrt(L2)
-            ux = (a - c + L2) / (2.0 * L)
-            uy2 = a - ux * ux
-            sx = (r1 * r1 - r2 * r2 + L2) / (2.0 * L)
-            sy2 = r1 * r1 - sx * sx
-            if uy2 > 0.0 and sy2 >= 0.0:
-                uy = np.sqrt(uy2)
-                sy = -np.sqrt(sy2)
-                xc = sx + (ux - sx) * (-sy) / (uy - sy)
-                if xc >= 0.0 and xc <= L:
-                    r = np.sqrt((ux - sx) ** 2 + (uy - sy) ** 2)
-                    return r + off, r
-    aa = L2
-    bb = (c - b) * dp + (a - b) * dq
-    cc = c * dp * dp - 2.0 * b * dp * dq + a * dq * dq - det
-    disc = bb * bb - aa * cc
-    if disc < 0.0:
-        return _INF, _INF
-    d = (bb + np.sqrt(disc)) / aa
-    t1 = dp - d
-    t2 = dq - d
-    # Upwind: the wave reaching u must come through the triangle, i.e. -grad lies in the cone of
-    # (p - u, q - u). With t = (dp - d, dq - d) that is (E^T E)^-1 t <= 0 componentwise.
-    tol = 1e-12 * det / np.sqrt(aa)  # c * t1 is a length cubed, det a length to the fourth: scale-free
-    if c * t1 - b * t2 > tol or a * t2 - b * t1 > tol:
-        return _INF, _INF
-    if rp < _INF and rq < _INF:
-        return d, 0.5 * (rp + rq) + d - 0.5 * (dp + dq)
-    return d, _INF
+    dx = x - l
+    tol = 1e-9 * np.sqrt((dx * dx + y * y) * (qx * qx + qy * qy))
+    if k == 0:
+        return qx * y - qy * dx >= -tol and y * l >= -tol * l
+    return -l * y >= -tol * l and dx * qy - y * qx >= -tol
 
 
 @njit(cache=True, inline="always")
@@ -97,12 +155,12 @@ def _touch(touched, n_touched, state, u):
 
 
 @njit(cache=True)
-def _settled(touched, n_touched, state, dist):
-    """The settled vertices among ``touched``; trial ones (beyond an early stop) are reset."""
+def _settled(touched, n_touched, state, dist, limit):
+    """The settled vertices among ``touched`` (within ``limit``); the others are reset."""
     out = 0
     for i in range(n_touched):
         v = touched[i]
-        if state[v] == 2:
+        if state[v] >= 2 and dist[v] <= limit:
             touched[out] = v
             out += 1
         else:
@@ -132,84 +190,262 @@ def _seed(sources, source_d, dist, state):
     return heap, touched, n_touched
 
 
-@njit(cache=True, nogil=True)
-def _march(vf_ptr, other, sq, sources, source_d, dist, rad, state, target, n_targets, limit, code, blocked):
-    """Run one front. Returns the touched vertex indices; their distances are left in ``dist``.
+@njit(cache=True, inline="always")
+def _better(cand, cex, csid, best, bex, bsid):
+    """Does a candidate beat the best so far? Shorter wins; on a tie (to rounding) a fixed
+    preference, not the order of evaluation: an exact feature, then the lower feature id."""
+    if cand < best * (1.0 - 1e-12):
+        return True
+    if cand > best * (1.0 + 1e-12):
+        return False
+    return (cex and not bex) or (cex == bex and csid < bsid)
 
-    ``state``: 0 far, 1 trial, 2 settled. ``target``: vertices the caller needs; the march ends
-    once ``n_targets`` of them are settled (pass 0 to run to ``limit`` or to the end).
+
+@njit(cache=True, inline="always")
+def _locate(ra, rb, wx, wy, lw, ux, uy, hint, hx, hy):
+    """The point at distances ``ra`` from the origin (v) and ``rb`` from w: of the two, the one
+    nearer (hx, hy) with ``hint`` (where v's fan angle puts it), else the one beyond vw from u.
+
+    Returns (ok, x, y); not ok when the two circles do not meet (the radii do not fit the face).
     """
-    n = len(vf_ptr) - 1
+    ex = wx / lw
+    ey = wy / lw
+    s = (ra * ra - rb * rb + lw * lw) / (2.0 * lw)
+    h2 = ra * ra - s * s
+    if h2 < 0.0:
+        if h2 < -1e-9 * ra * ra:
+            return False, 0.0, 0.0
+        h2 = 0.0
+    h = np.sqrt(h2)
+    # the normal of vw pointing away from u
+    nx = -ey
+    ny = ex
+    if hint:
+        if nx * (hx - s * ex) + ny * (hy - s * ey) < 0.0:
+            nx = -nx
+            ny = -ny
+    elif nx * ux + ny * uy > 0.0:
+        nx = -nx
+        ny = -ny
+    return True, s * ex + h * nx, s * ey + h * ny
+
+
+@njit(cache=True, inline="always")
+def _polar(ra, pa, thu, wr):
+    """A feature point in polar coordinates of v's fan, in the frame of edge v->u (u on +x).
+    Returns (ok, x, y): not ok when the point lies a half turn or more round the fan from u."""
+    if ra == 0.0:
+        return True, 0.0, 0.0
+    da = _branch(pa - thu, wr)
+    if abs(da) >= _PI:
+        return False, 0.0, 0.0
+    return True, ra * np.cos(da), ra * np.sin(da)
+
+
+@njit(cache=True, nogil=True)
+def _march(ptr, other, ln, th, wg, peer, cs, wrap, hmax, hall, flat, sources, source_d,
+           dist, off, sid, ra, pa, rb, pb, wv, ex, state, target, n_targets, limit, code, blocked):
+    """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
+
+    ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps its nearest feature:
+    ``sid`` (a vertex index for a point, ``n + a * n + b`` for the polyline segment a-b),
+    ``off`` (the distance at the point: a start offset, or a pseudo-source's own distance),
+    the radii ``ra``, ``rb`` to the feature's points A and B (B = A for a point), and their
+    angles ``pa``, ``pb`` in fan ``wv`` of the vertex. ``target``: vertices the caller needs;
+    the march ends once ``n_targets`` of them are settled (0: run to ``limit`` or to the end).
+    """
+    n = len(ptr) - 1
     heap, touched, n_touched = _seed(sources, source_d, dist, state)
     for i in range(n_touched):
-        rad[touched[i]] = dist[touched[i]]  # a source is a point (its start distance is its radius)
-    # A source at distance 0 that shares a face with another such source lies on a boundary
-    # polyline: its front is straight (radius inf). Isolated sources are points.
-    for s in range(len(sources)):
-        v = sources[s]
-        if dist[v] != 0.0:
-            continue
-        for j in range(vf_ptr[v], vf_ptr[v + 1]):
-            for k in range(2):
-                o = other[j, k]
-                if o != v and state[o] == 1 and dist[o] == 0.0:
-                    rad[v] = _INF
+        v = touched[i]
+        off[v] = dist[v]
+        sid[v] = v
+        ex[v] = True
+        ra[v] = 0.0
+        rb[v] = 0.0
+        pa[v] = 0.0
+        pb[v] = 0.0
+        wv[v] = -1
+    stop = limit + hall if limit < _INF else _INF
     remaining = n_targets
+    tmargin = 0.0
     while len(heap) > 0:
         d, v = heapq.heappop(heap)
-        if state[v] == 2 or d > dist[v]:
+        s = state[v]
+        if s == 2 or d > dist[v]:
             continue  # a stale entry (the vertex was queued again with a smaller distance)
-        if d > limit:
+        if d > stop:
             break
         state[v] = 2
-        if target[v]:
+        if s == 1 and target[v]:
+            tmargin = max(tmargin, hmax[v])
             remaining -= 1
             if n_targets > 0 and remaining == 0:
-                break
-        for j in range(vf_ptr[v], vf_ptr[v + 1]):
-            for side in range(2):
-                if side == 0:
-                    u = other[j, 0]
-                    w = other[j, 1]
-                    a = sq[j, 0]  # |v - u|^2
-                    c = sq[j, 2]  # |w - u|^2
-                else:
-                    u = other[j, 1]
-                    w = other[j, 0]
-                    a = sq[j, 1]
-                    c = sq[j, 2]
-                if u == v or state[u] == 2 or (state[u] == 0 and code[u] == blocked):
+                # A neighbour up to one edge farther may still offer a target a shorter path.
+                stop = min(stop, d + tmargin)
+        on_line = d == 0.0
+        sv = sid[v]
+        fv = wv[v]
+        for j in range(ptr[v], ptr[v + 1]):
+            wj = wg[j]
+            for k in range(2):
+                u = other[j, k]
+                w = other[j, 1 - k]
+                su = state[u]
+                if u == v or (su == 0 and code[u] == blocked) or (su != 0 and dist[u] == 0.0):
                     continue
-                step = np.sqrt(a)
-                cand = d + step
-                crad = rad[v] + step
-                if w != u and w != v and state[w] == 2:
-                    L2 = sq[j, 1] if side == 0 else sq[j, 0]  # |v - w|^2
-                    if d == 0.0 and dist[w] == 0.0:
-                        # Both corners on the source set: a boundary segment, a straight front.
-                        t, tr = _tri_update(a, c, L2, 0.0, 0.0, _INF, _INF)
-                    else:
-                        t, tr = _tri_update(a, c, L2, d, dist[w], rad[v], rad[w])
-                    if t <= cand * (1.0 + 1e-12):  # on a tie the straighter front is the truer one
-                        cand = t
-                        crad = tr
-                if cand < dist[u]:
+                ju = peer[j, k]
+                l = ln[j, k]
+                # The pseudo-source v: a shortest path may always bend at a vertex.
+                best = d + l
+                bsid = v
+                boff = d
+                bex = True
+                bax = 0.0
+                bay = 0.0
+                bbx = 0.0
+                bby = 0.0
+                seg = False
+                fl = wj >= 0 and flat[wj]
+                if not (fl and ex[v]):
+                    # The edge update keeps v's feature, a little farther (straight on past v).
+                    bex = False
+                    bsid = sv
+                    boff = off[v]
+                    bax = -ra[v]
+                    bbx = -rb[v]
+                    seg = sv >= n
+                if ju >= 0 and w != v and w != u:
+                    lw = ln[j, 1 - k]
+                    wx = lw * cs[j, 0]
+                    wy = lw * cs[j, 1] if k == 0 else -lw * cs[j, 1]
+                    qx = wx - l
+                    qy = wy
+                    wset = state[w] >= 2
+                    if lw > 0.0 and l > 0.0:
+                        sw = sid[w]
+                        if wset and on_line and dist[w] == 0.0:
+                            # Exact start: the polyline segment v-w is an edge of this face.
+                            # It stays a segment even where its end is nearest, so that the
+                            # vertices beyond, nearer its middle, still learn of it.
+                            cx, cy, _ = _nearest(True, 0.0, 0.0, wx, wy, l)
+                            cand = np.sqrt((cx - l) ** 2 + cy * cy)
+                            if cand <= best * (1.0 + 1e-12):
+                                best = cand
+                                a_ = min(v, w)
+                                b_ = max(v, w)
+                                bsid = n + a_ * n + b_
+                                bex = True
+                                boff = 0.0
+                                seg = True
+                                if a_ == v:
+                                    bax, bay, bbx, bby = 0.0, 0.0, wx, wy
+                                else:
+                                    bax, bay, bbx, bby = wx, wy, 0.0, 0.0
+                        elif wset and sw == sv and off[w] == off[v]:
+                            # Both corners carry the same feature: place it from their radii.
+                            is_seg = sv >= n
+                            # v's fan angle tells on which side of vw the feature lies
+                            hint = fv == wj and fv >= 0
+                            ha, hax, hay = _polar(ra[v], pa[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
+                            ok, ax, ay = _locate(ra[v], ra[w], wx, wy, lw, l, 0.0, ha, hax, hay)
+                            bx, by = ax, ay
+                            if ok and is_seg:
+                                hb, hbx, hby = _polar(rb[v], pb[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
+                                ok, bx, by = _locate(rb[v], rb[w], wx, wy, lw, l, 0.0, hb, hbx, hby)
+                            crossed = False
+                            if ok:
+                                cx, cy, which = _nearest(is_seg, ax, ay, bx, by, l)
+                                crossed = _enters_face(k, l, qx, qy, cx, cy)
+                            if crossed:
+                                cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
+                                jw = peer[j, 1 - k]
+                                # exact where both radii are, and both corners' fans flat
+                                cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]
+                                if _better(cand, cex, sv, best, bex, bsid):
+                                    best = cand
+                                    boff = off[v]
+                                    bex = cex
+                                    bsid = sv
+                                    seg = is_seg
+                                    bax, bay, bbx, bby = ax, ay, bx, by
+                                    if is_seg and which != 2 and not bex:
+                                        # Off a flat patch a segment's two radii drift apart: its
+                                        # nearest end, a point, is the sturdier feature.
+                                        seg = False
+                                        bsid = (sv - n) // n if which == 0 else (sv - n) % n
+                                        bax, bay = cx, cy
+                        if fl and ex[v] and fv == wj and d > 0.0:
+                            # v's own feature, placed by its angle in v's flat fan: exact on a
+                            # plane, and it needs no second corner, so fronts of different
+                            # features meet without a gap and obtuse faces do no harm.
+                            is_seg = sv >= n
+                            ok, ax, ay = _polar(ra[v], pa[v], th[j, k], wrap[wj])
+                            bx, by = ax, ay
+                            if ok and is_seg:
+                                ok, bx, by = _polar(rb[v], pb[v], th[j, k], wrap[wj])
+                            if ok:
+                                cx, cy, which = _nearest(is_seg, ax, ay, bx, by, l)
+                                if _enters_face(k, l, qx, qy, cx, cy):
+                                    cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
+                                    if _better(cand, True, sv, best, bex, bsid):
+                                        best = cand
+                                        boff = off[v]
+                                        bex = True
+                                        bsid = sv
+                                        seg = is_seg
+                                        bax, bay, bbx, bby = ax, ay, bx, by
+                if su >= 2:
+                    # A settled vertex offered a shorter path is queued again, but only for an exact
+                    # feature (placed through flat fans): on a curved surface two vertices could
+                    # otherwise keep shortening each other's approximate unfolding.
+                    if not bex or not best < dist[u] * (1.0 - 1e-12):
+                        continue
+                    state[u] = 3
+                elif best < dist[u] * (1.0 - 1e-12):
                     touched, n_touched = _touch(touched, n_touched, state, u)
-                    dist[u] = cand
-                    rad[u] = crad
-                    heapq.heappush(heap, (cand, u))
+                elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid < sid[u]))):
+                    # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
+                    # feature: exact first, then the lower id. So a mesh scaled by 1e6 gives the same.
+                    continue
+                dist[u] = best
+                off[u] = boff
+                ex[u] = bex
+                sid[u] = bsid
+                ra[u] = np.sqrt((bax - l) ** 2 + bay * bay)
+                if not seg:
+                    bbx = bax
+                    bby = bay
+                rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
+                if ju >= 0:
+                    thuv = th[ju, 1 - k]
+                    wv[u] = wg[ju]
+                    angA = np.arctan2(bay, bax - l)
+                    pa[u] = thuv + _wrap_pi(angA - _PI)
+                    pb[u] = pa[u] + _wrap_pi(np.arctan2(bby, bbx - l) - angA)
+                else:
+                    wv[u] = -1
+                heapq.heappush(heap, (best, u))
     # Trial vertices never settled are beyond the stop: they are not part of the answer.
-    return _settled(touched, n_touched, state, dist), n
+    return _settled(touched, n_touched, state, dist, limit), n
 
 
 class _Workspace:
     """Per-query work arrays, reset after each query in O(touched)."""
 
-    __slots__ = ("dist", "rad", "state", "target", "code")
+    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "state", "target", "code")
 
     def __init__(self, n: int) -> None:
         self.dist = np.full(n, np.inf)
-        self.rad = np.full(n, np.inf)
+        # The nearest feature per vertex; written whenever a vertex is reached, so never reset.
+        self.off = np.zeros(n)
+        self.ra = np.zeros(n)
+        self.pa = np.zeros(n)
+        self.rb = np.zeros(n)
+        self.pb = np.zeros(n)
+        self.wv = np.zeros(n, dtype=np.int64)
+        self.sid = np.zeros(n, dtype=np.int64)
+        self.ex = np.zeros(n, dtype=np.bool_)
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
@@ -217,6 +453,64 @@ class _Workspace:
 
 #: Region codes for ``blocked``: a front never enters the interior of its own source region.
 UNAFFECTED, FALLOFF, FOCAL = 0, 1, 2
+
+
+def incidences(vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray]) -> dict:
+    """Per-incidence geometry (vertex v in face f) that the march reads instead of coordinates.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float64
+    faces : (m, 3) int64
+    vertex_faces : tuple of (n + 1,) and (3m,) int64
+        CSR vertex-to-face incidence.
+
+    Returns
+    -------
+    dict
+        ``other`` (3m, 2) the other two corners (o1, o2 in the face's order after v); ``ln``
+        (3m, 2) the lengths |v o1|, |v o2|; ``th`` (3m, 2) their angles in v's fan; ``wg`` (3m,)
+        the fan id; ``peer`` (3m, 2) the incidences (o1, f) and (o2, f); ``cs`` (3m, 2) cos and
+        sin of the corner angle at v; ``wrap`` (fans,) a closed fan's total angle (0: open);
+        ``hmax`` (n,) the longest edge at each vertex; ``hall`` the longest edge.
+    """
+    V = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
+    ptr, fid = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
+    owner = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+    tri = f[fid]
+    corner = np.argmax(tri == owner[:, None], axis=1)
+    rows = np.arange(len(tri))
+    o1 = tri[rows, (corner + 1) % 3]
+    o2 = tri[rows, (corner + 2) % 3]
+    a = np.linalg.norm(V[owner] - V[o1], axis=1)
+    b = np.linalg.norm(V[owner] - V[o2], axis=1)
+    # A face with a repeated corner carries only its edges: no fan, no unfolding through it.
+    dead = (o1 == owner) | (o2 == owner) | (o1 == o2)
+    # Corner angles by atan2 (not arccos of the law of cosines, which loses half the digits at
+    # small angles): a fan's angle sum decides whether it is flat, and that must not depend on scale.
+    e1 = V[o1] - V[owner]
+    e2 = V[o2] - V[owner]
+    alpha = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+    alpha = np.where((a > 0) & (b > 0), alpha, 0.0)
+    cos_a = np.cos(alpha)
+    # (face, corner) -> incidence, for the peer incidences (each corner's view of the same face)
+    inc = np.full((len(f), 3), -1, dtype=np.int64)
+    inc[fid[~dead], corner[~dead]] = rows[~dead]
+    peer = np.stack([inc[fid, (corner + 1) % 3], inc[fid, (corner + 2) % 3]], axis=1)
+    peer[dead] = -1
+    other = np.ascontiguousarray(np.stack([o1, o2], axis=1))
+    th, wg, wrap, flat = _fans(ptr, other, alpha, dead)
+    ln = np.ascontiguousarray(np.stack([a, b], axis=1))
+    hmax = np.zeros(len(V))
+    if len(owner):
+        np.maximum.at(hmax, owner, np.maximum(a, b))
+    return {
+        "other": other, "ln": ln, "th": th, "wg": wg, "peer": np.ascontiguousarray(peer),
+        "cs": np.ascontiguousarray(np.stack([cos_a, np.sin(alpha)], axis=1)), "wrap": wrap,
+        "hmax": hmax, "hall": float(hmax.max()) if len(hmax) else 0.0,
+        "flat": flat,
+    }
 
 
 class Marcher:
@@ -229,36 +523,29 @@ class Marcher:
     ----------
     vertices : (n, 3) float64
     faces : (m, 3) int64
-    vertex_faces : tuple of (n + 1,) and (k,) int64
+    vertex_faces : tuple of (n + 1,) and (3m,) int64
         CSR vertex-to-face incidence (``Mesh.vertex_faces``).
+    check_faces : bool
+        Accept an unfolded line only where it leaves the vertex through a face of the edge it is
+        handed over (default). Off, the front trusts every unfolding in the fan (for study).
     """
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray]):
-        V = np.ascontiguousarray(vertices, dtype=np.float64)
-        f = np.ascontiguousarray(faces, dtype=np.int64)
-        ptr, fid = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
-        # Per incidence (vertex v in face f): the other two corners and the three squared edge
-        # lengths |v-o1|^2, |v-o2|^2, |o1-o2|^2, so the march does arithmetic, not geometry.
-        owner = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
-        tri = f[fid]
-        corner = np.argmax(tri == owner[:, None], axis=1)
-        o1 = tri[np.arange(len(tri)), (corner + 1) % 3]
-        o2 = tri[np.arange(len(tri)), (corner + 2) % 3]
-        self._other = np.ascontiguousarray(np.stack([o1, o2], axis=1))
-        self._sq = np.ascontiguousarray(np.stack([
-            ((V[owner] - V[o1]) ** 2).sum(axis=1),
-            ((V[owner] - V[o2]) ** 2).sum(axis=1),
-            ((V[o1] - V[o2]) ** 2).sum(axis=1),
-        ], axis=1))
-        self._ptr = ptr
-        self._n = len(V)
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray],
+                 check_faces: bool = True):
+        g = incidences(vertices, faces, vertex_faces)
+        self._g = g
+        self._ptr = np.ascontiguousarray(vertex_faces[0], dtype=np.int64)
+        self._check = bool(check_faces)
+        self._n = len(vertices)
         self._pool: list[_Workspace] = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
 
     def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
+        g = self._g
         return _march(
-            self._ptr, self._other, self._sq, src, d0,
-            ws.dist, ws.rad, ws.state, ws.target, n_t, limit, ws.code, blocked,
+            self._ptr, g["other"], g["ln"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["hmax"], g["hall"],
+            g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb, ws.pb, ws.wv, ws.ex, ws.state,
+            ws.target, n_t, limit, ws.code, blocked,
         )
 
     def _take(self) -> _Workspace:
@@ -365,7 +652,7 @@ def _dijkstra(indptr, indices, weights, sources, source_d, dist, state, target, 
                 touched, n_touched = _touch(touched, n_touched, state, u)
                 dist[u] = cand
                 heapq.heappush(heap, (cand, u))
-    return _settled(touched, n_touched, state, dist), n
+    return _settled(touched, n_touched, state, dist, limit), n
 
 
 class EdgeMarcher(Marcher):

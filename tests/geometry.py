@@ -137,3 +137,75 @@ def point_to_polyline(points: np.ndarray, poly: np.ndarray) -> np.ndarray:
     t = np.clip(t, 0, 1)
     closest = a[None] + t[..., None] * ab[None]
     return np.linalg.norm(points[:, None, :] - closest, axis=2).min(axis=1)
+
+
+def jittered_square(spacing: float = 0.05, jitter: float = 0.3, seed: int = 0):
+    """A flat unit square: a grid of ``spacing`` whose inner vertices move by up to ``jitter``
+    spacings, Delaunay-triangulated (scipy). Convex and flat: every geodesic is a straight line.
+
+    Returns vertices (n, 3) with z = 0 and faces (m, 3).
+    """
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(0.0, 1.0, int(round(1.0 / spacing)) + 1)
+    X, Y = np.meshgrid(xs, xs)
+    P = np.c_[X.ravel(), Y.ravel()]
+    inner = (P[:, 0] > 0) & (P[:, 0] < 1) & (P[:, 1] > 0) & (P[:, 1] < 1)
+    P[inner] += rng.uniform(-jitter, jitter, (int(inner.sum()), 2)) * spacing
+    F = Delaunay(P).simplices.astype(np.int64)
+    # counter-clockwise seen from +z, like every other builder here
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
+    F[cw] = F[cw][:, ::-1]
+    return np.c_[P, np.zeros(len(P))], F
+
+
+def obtuse_flat(n: int = 600, seed: int = 0):
+    """A flat unit square triangulated from random points *without* Delaunay: each point is
+    joined to a fan that is then sheared, so most faces are obtuse. Returns (vertices, faces).
+
+    Built as a Delaunay triangulation of points in a stretched square (x scaled by 8), then
+    squashed back: a Delaunay mesh of an anisotropic point set is badly shaped once unstretched.
+    """
+    from scipy.spatial import Delaunay
+
+    rng = np.random.default_rng(seed)
+    P = rng.uniform(0.0, 1.0, (n, 2))
+    P = np.vstack([P, [[0, 0], [1, 0], [0, 1], [1, 1]]])
+    F = Delaunay(P * [8.0, 1.0]).simplices.astype(np.int64)
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
+    F[cw] = F[cw][:, ::-1]
+    return np.c_[P, np.zeros(len(P))], F
+
+
+def twisted_sphere(n: int = 4000, twist: float = 4.0, seed: int = 0):
+    """The issue's badly shaped sphere: random points on the unit sphere, their convex hull, then
+    every vertex turned about z by ``twist * z`` radians. The vertices stay on the unit sphere
+    (great circles stay the exact distance) but most faces become long, obtuse slivers.
+
+    Returns vertices (n, 3) and faces (m, 3).
+    """
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(seed)
+    P = rng.normal(size=(n, 3))
+    P /= np.linalg.norm(P, axis=1, keepdims=True)
+    F = ConvexHull(P).simplices.astype(np.int64)
+    # outward orientation
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a) < 0
+    F[inward] = F[inward][:, ::-1]
+    ang = twist * P[:, 2]
+    ca, sa = np.cos(ang), np.sin(ang)
+    V = np.c_[ca * P[:, 0] - sa * P[:, 1], sa * P[:, 0] + ca * P[:, 1], P[:, 2]]
+    return V, F
+
+
+def obtuse_fraction(V: np.ndarray, F: np.ndarray) -> float:
+    """The fraction of faces with an angle above 90 degrees."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    la, lb, lc = (np.einsum("ij,ij->i", e, e) for e in (b - c, c - a, a - b))
+    s = np.sort(np.c_[la, lb, lc], axis=1)
+    return float(np.mean(s[:, 2] > s[:, 0] + s[:, 1]))
