@@ -157,8 +157,17 @@ class MatrixControl(Control):
     kind = "matrix"
 
     def __init__(self, matrix: Any = None, pivot: Any = (0.0, 0.0, 0.0)) -> None:
-        self.pivot = _as_vec3(pivot, "pivot")
+        self.pivot = pivot
         self.matrix = np.eye(4) if matrix is None else matrix
+
+    @property
+    def pivot(self) -> np.ndarray:
+        """The joint's rest position, (3,) float64 (checked on every assignment)."""
+        return self._pivot
+
+    @pivot.setter
+    def pivot(self, value: Any) -> None:
+        self._pivot = _as_vec3(value, "pivot")
 
     @property
     def matrix(self) -> np.ndarray:
