@@ -123,15 +123,13 @@ def serve(
         notebook = folder / "falloff.ipynb"
         with resources.as_file(resources.files("falloff.widget").joinpath("data", "app.ipynb")) as src:
             shutil.copy(src, notebook)
-        config = folder / "config"
-        config.mkdir()
+        # Voila reads voila.json from the folder it starts in (its cwd), before the user's config dirs
         settings = {"Voila": {"tornado_settings": {"websocket_max_message_size": MAX_MESSAGE_BYTES}}}
-        (config / "voila.json").write_text(json.dumps(settings))
+        (folder / "voila.json").write_text(json.dumps(settings))
         env = dict(os.environ)
         env.update(
             FALLOFF_APP_SOURCE="" if path is None else str(path),
             FALLOFF_APP_SAVE_DIR=str(Path(save_dir or os.getcwd()).resolve()),
-            JUPYTER_CONFIG_PATH=os.pathsep.join(p for p in (str(config), env.get("JUPYTER_CONFIG_PATH", "")) if p),
         )
         cmd = [
             sys.executable, "-m", "voila", str(notebook), "--no-browser", f"--port={port}",
