@@ -143,5 +143,5 @@ def test_shipped_figure_pages_are_current(name):
     rig = getattr(mod, f"{name}_rig")()
     data = page_json((DOCS / f"{name}.html").read_text(encoding="utf-8"))
     w = decode(data["deformers"][0]["weights"], "f4")
-    np.testing.assert_allclose(w, rig.raw_weights()[:, 0], atol=1e-5)
+    np.testing.assert_allclose(w, rig.raw_weights()[:, 0], atol=1e-5, err_msg="stale: run docs/figures_html.py")
     assert data["n_vertices"] == 101 * 101
