@@ -35,6 +35,8 @@ import threading
 import numpy as np
 from numba import njit
 
+from .intrinsic import delaunay
+
 _INF = np.inf
 _PI = np.pi
 _TWO_PI = 2.0 * np.pi
@@ -191,6 +193,17 @@ def _seed(sources, source_d, dist, state):
 
 
 @njit(cache=True, inline="always")
+def _edge_length(ptr, other, ln, a, b):
+    """The length of edge a-b, from a's incidences (inf if there is none)."""
+    for j in range(ptr[a], ptr[a + 1]):
+        if other[j, 0] == b:
+            return ln[j, 0]
+        if other[j, 1] == b:
+            return ln[j, 1]
+    return _INF
+
+
+@njit(cache=True, inline="always")
 def _better(cand, cex, csid, best, bex, bsid):
     """Does a candidate beat the best so far? Shorter wins; on a tie (to rounding) a fixed
     preference, not the order of evaluation: an exact feature, then the lower feature id."""
@@ -243,7 +256,7 @@ def _polar(ra, pa, thu, wr):
 
 
 @njit(cache=True, nogil=True)
-def _march(ptr, other, ln, th, wg, peer, cs, wrap, hmax, hall, flat, sources, source_d,
+def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sources, source_d,
            dist, off, sid, ra, pa, rb, pb, wv, ex, state, target, n_targets, limit, code, blocked):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
@@ -324,7 +337,7 @@ def _march(ptr, other, ln, th, wg, peer, cs, wrap, hmax, hall, flat, sources, so
                     wset = state[w] >= 2
                     if lw > 0.0 and l > 0.0:
                         sw = sid[w]
-                        if wset and on_line and dist[w] == 0.0:
+                        if wset and on_line and dist[w] == 0.0 and orig[j, 1 - k]:
                             # Exact start: the polyline segment v-w is an edge of this face.
                             # It stays a segment even where its end is nearest, so that the
                             # vertices beyond, nearer its middle, still learn of it.
@@ -345,14 +358,31 @@ def _march(ptr, other, ln, th, wg, peer, cs, wrap, hmax, hall, flat, sources, so
                         elif wset and sw == sv and off[w] == off[v]:
                             # Both corners carry the same feature: place it from their radii.
                             is_seg = sv >= n
+                            seg_end = False
+                            sv_end = sv
                             # v's fan angle tells on which side of vw the feature lies
-                            hint = fv == wj and fv >= 0
+                            hint = fv == wj and fv >= 0 and ex[v]
                             ha, hax, hay = _polar(ra[v], pa[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
                             ok, ax, ay = _locate(ra[v], ra[w], wx, wy, lw, l, 0.0, ha, hax, hay)
                             bx, by = ax, ay
                             if ok and is_seg:
                                 hb, hbx, hby = _polar(rb[v], pb[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
                                 ok, bx, by = _locate(rb[v], rb[w], wx, wy, lw, l, 0.0, hb, hbx, hby)
+                            if ok and is_seg:
+                                # Radii that drifted apart (curvature) can stretch the unfolded
+                                # segment; a longer one would come too near: keep its nearer end.
+                                ea = (sv - n) // n
+                                eb = (sv - n) % n
+                                true_len = _edge_length(ptr, other, ln, ea, eb)
+                                if (ax - bx) ** 2 + (ay - by) ** 2 > true_len * true_len * (1.0 + 1e-9):
+                                    if (ax - l) ** 2 + ay * ay > (bx - l) ** 2 + by * by:
+                                        ax, ay = bx, by
+                                        sv_end = eb
+                                    else:
+                                        bx, by = ax, ay
+                                        sv_end = ea
+                                    is_seg = False
+                                    seg_end = True
                             crossed = False
                             if ok:
                                 cx, cy, which = _nearest(is_seg, ax, ay, bx, by, l)
@@ -366,7 +396,7 @@ def _march(ptr, other, ln, th, wg, peer, cs, wrap, hmax, hall, flat, sources, so
                                     best = cand
                                     boff = off[v]
                                     bex = cex
-                                    bsid = sv
+                                    bsid = sv_end if seg_end else sv
                                     seg = is_seg
                                     bax, bay, bbx, bby = ax, ay, bx, by
                                     if is_seg and which != 2 and not bex:
@@ -455,45 +485,56 @@ class _Workspace:
 UNAFFECTED, FALLOFF, FOCAL = 0, 1, 2
 
 
-def incidences(vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray]) -> dict:
+def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: int) -> dict:
     """Per-incidence geometry (vertex v in face f) that the march reads instead of coordinates.
 
     Parameters
     ----------
-    vertices : (n, 3) float64
     faces : (m, 3) int64
-    vertex_faces : tuple of (n + 1,) and (3m,) int64
-        CSR vertex-to-face incidence.
+    lengths : (m, 3) float64
+        ``lengths[f, i]``: length of edge ``faces[f, i] -> faces[f, (i + 1) % 3]`` (intrinsic).
+    original : (m, 3) bool
+        Whether that edge is an edge of the mesh (only those join a boundary polyline).
+    n : int
+        Number of vertices.
 
     Returns
     -------
     dict
-        ``other`` (3m, 2) the other two corners (o1, o2 in the face's order after v); ``ln``
-        (3m, 2) the lengths |v o1|, |v o2|; ``th`` (3m, 2) their angles in v's fan; ``wg`` (3m,)
-        the fan id; ``peer`` (3m, 2) the incidences (o1, f) and (o2, f); ``cs`` (3m, 2) cos and
-        sin of the corner angle at v; ``wrap`` (fans,) a closed fan's total angle (0: open);
-        ``hmax`` (n,) the longest edge at each vertex; ``hall`` the longest edge.
+        ``ptr`` (n + 1,) CSR offsets of each vertex's incidences; ``other`` (k, 2) the other two
+        corners (o1, o2 in the face's order after v); ``ln`` (k, 2) the lengths |v o1|, |v o2|;
+        ``orig`` (k, 2) whether those edges are mesh edges; ``th`` (k, 2) their angles in v's
+        fan; ``wg`` (k,) the fan id; ``peer`` (k, 2) the incidences (o1, f) and (o2, f);
+        ``cs`` (k, 2) cos and sin of the corner angle at v; ``wrap`` (fans,) a closed fan's total
+        angle (0: open); ``flat`` (fans,) whether the fan is flat; ``hmax`` (n,) the longest
+        edge at each vertex; ``hall`` the longest edge.
     """
-    V = np.ascontiguousarray(vertices, dtype=np.float64)
     f = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
-    ptr, fid = (np.ascontiguousarray(a, dtype=np.int64) for a in vertex_faces)
-    owner = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
-    tri = f[fid]
-    corner = np.argmax(tri == owner[:, None], axis=1)
-    rows = np.arange(len(tri))
-    o1 = tri[rows, (corner + 1) % 3]
-    o2 = tri[rows, (corner + 2) % 3]
-    a = np.linalg.norm(V[owner] - V[o1], axis=1)
-    b = np.linalg.norm(V[owner] - V[o2], axis=1)
+    L = np.asarray(lengths, dtype=np.float64).reshape(-1, 3)
+    O = np.asarray(original, dtype=bool).reshape(-1, 3)
+    vid = f.ravel()
+    order = np.argsort(vid, kind="stable")
+    fid = order // 3
+    corner = order % 3
+    owner = vid[order]
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(vid, minlength=n), out=ptr[1:])
+    rows = np.arange(len(order))
+    o1 = f[fid, (corner + 1) % 3]
+    o2 = f[fid, (corner + 2) % 3]
+    a = L[fid, corner]
+    b = L[fid, (corner + 2) % 3]
+    c = L[fid, (corner + 1) % 3]
     # A face with a repeated corner carries only its edges: no fan, no unfolding through it.
     dead = (o1 == owner) | (o2 == owner) | (o1 == o2)
-    # Corner angles by atan2 (not arccos of the law of cosines, which loses half the digits at
-    # small angles): a fan's angle sum decides whether it is flat, and that must not depend on scale.
-    e1 = V[o1] - V[owner]
-    e2 = V[o2] - V[owner]
-    alpha = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+    # The corner angle from the three lengths, in a form that keeps its digits at small angles
+    # (a fan's angle sum decides whether it is flat, which must not depend on the mesh's scale).
+    with np.errstate(invalid="ignore", divide="ignore"):
+        x = (c - a + b) * (c + a - b)
+        y = (c + a + b) * (-c + a + b)
+        half = np.arctan(np.sqrt(x / np.where(y > 0, y, 1.0)))
+        alpha = np.where(x <= 0, 0.0, np.where(y <= 0, np.pi, 2.0 * half))
     alpha = np.where((a > 0) & (b > 0), alpha, 0.0)
-    cos_a = np.cos(alpha)
     # (face, corner) -> incidence, for the peer incidences (each corner's view of the same face)
     inc = np.full((len(f), 3), -1, dtype=np.int64)
     inc[fid[~dead], corner[~dead]] = rows[~dead]
@@ -501,15 +542,15 @@ def incidences(vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.n
     peer[dead] = -1
     other = np.ascontiguousarray(np.stack([o1, o2], axis=1))
     th, wg, wrap, flat = _fans(ptr, other, alpha, dead)
-    ln = np.ascontiguousarray(np.stack([a, b], axis=1))
-    hmax = np.zeros(len(V))
+    hmax = np.zeros(n)
     if len(owner):
         np.maximum.at(hmax, owner, np.maximum(a, b))
     return {
-        "other": other, "ln": ln, "th": th, "wg": wg, "peer": np.ascontiguousarray(peer),
-        "cs": np.ascontiguousarray(np.stack([cos_a, np.sin(alpha)], axis=1)), "wrap": wrap,
-        "hmax": hmax, "hall": float(hmax.max()) if len(hmax) else 0.0,
-        "flat": flat,
+        "ptr": ptr, "other": other, "ln": np.ascontiguousarray(np.stack([a, b], axis=1)),
+        "orig": np.ascontiguousarray(np.stack([O[fid, corner], O[fid, (corner + 2) % 3]], axis=1)),
+        "th": th, "wg": wg, "peer": np.ascontiguousarray(peer),
+        "cs": np.ascontiguousarray(np.stack([np.cos(alpha), np.sin(alpha)], axis=1)), "wrap": wrap,
+        "flat": flat, "hmax": hmax, "hall": float(hmax.max()) if len(hmax) else 0.0,
     }
 
 
@@ -523,28 +564,34 @@ class Marcher:
     ----------
     vertices : (n, 3) float64
     faces : (m, 3) int64
-    vertex_faces : tuple of (n + 1,) and (3m,) int64
-        CSR vertex-to-face incidence (``Mesh.vertex_faces``).
-    check_faces : bool
-        Accept an unfolded line only where it leaves the vertex through a face of the edge it is
-        handed over (default). Off, the front trusts every unfolding in the fan (for study).
+    vertex_faces : tuple, optional
+        Unused (the incidences are rebuilt over the faces marched); kept for callers that pass it.
+    intrinsic : bool
+        March over the intrinsic Delaunay triangulation of the same surface (default; see
+        :mod:`falloff.engine.intrinsic`), or over the mesh's own faces.
     """
 
-    def __init__(self, vertices: np.ndarray, faces: np.ndarray, vertex_faces: tuple[np.ndarray, np.ndarray],
-                 check_faces: bool = True):
-        g = incidences(vertices, faces, vertex_faces)
-        self._g = g
-        self._ptr = np.ascontiguousarray(vertex_faces[0], dtype=np.int64)
-        self._check = bool(check_faces)
-        self._n = len(vertices)
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray,
+                 vertex_faces: tuple[np.ndarray, np.ndarray] | None = None, intrinsic: bool = True):
+        V = np.ascontiguousarray(vertices, dtype=np.float64)
+        F = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
+        if intrinsic:
+            F, L, original, self.flips = delaunay(V, F)
+        else:
+            L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+            original, self.flips = np.ones(F.shape, dtype=bool), 0
+        self.faces = F
+        self._g = incidences(F, L, original, len(V))
+        self._ptr = self._g["ptr"]
+        self._n = len(V)
         self._pool: list[_Workspace] = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
 
     def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
         g = self._g
         return _march(
-            self._ptr, g["other"], g["ln"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["hmax"], g["hall"],
-            g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb, ws.pb, ws.wv, ws.ex, ws.state,
+            self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["hmax"],
+            g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb, ws.pb, ws.wv, ws.ex, ws.state,
             ws.target, n_t, limit, ws.code, blocked,
         )
 

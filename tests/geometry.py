@@ -209,3 +209,4 @@ def obtuse_fraction(V: np.ndarray, F: np.ndarray) -> float:
     la, lb, lc = (np.einsum("ij,ij->i", e, e) for e in (b - c, c - a, a - b))
     s = np.sort(np.c_[la, lb, lc], axis=1)
     return float(np.mean(s[:, 2] > s[:, 0] + s[:, 1]))
+

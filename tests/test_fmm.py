@@ -11,7 +11,7 @@ import pytest
 from falloff.engine import Mesh, distance_field
 from falloff.engine.regions import _boundary
 
-from .geometry import MESHES, grid, jittered_square, obtuse_flat
+from .geometry import MESHES, great_circle, grid, jittered_square, obtuse_flat, obtuse_fraction, twisted_sphere
 
 REAL = sorted(p.stem for p in MESHES.glob("*.obj"))
 
@@ -83,3 +83,51 @@ def test_two_sources_on_a_jittered_square_do_not_mix():
     src = [int(np.argmin(np.linalg.norm(V - p, axis=1))) for p in ([0.1, 0.1, 0], [0.9, 0.2, 0])]
     exact = np.min(np.linalg.norm(V[:, None] - V[src][None], axis=2), axis=1)
     np.testing.assert_allclose(distance_field(mesh, src, "surface"), exact, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("twist", [2.0, 2.5])
+def test_badly_shaped_spheres_beat_the_robust_heat_method(twist):
+    # The mesh: random points on the unit sphere, their hull, each vertex turned about z
+    # by twist * z. 82% / 87% of the faces are obtuse, some angles near 170 degrees. The vertices
+    # stay on the unit sphere, so great circles are the exact distance (pygeodesic's polyhedral
+    # geodesics differ from them by 0.2-0.3% here). Fast marching over the mesh's own faces gave
+    # 2.5% / 4.5%; over the intrinsic Delaunay triangulation 0.3% / 0.9%.
+    import potpourri3d as pp3d
+
+    V, F = twisted_sphere(4000, twist)
+    assert obtuse_fraction(V, F) > 0.8
+    exact = great_circle(V, 0)
+    ok = exact > 0
+    d = distance_field(Mesh(V, F), [0], "surface")
+    heat = pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=True).compute_distance(0)
+    ours = np.mean(np.abs(d[ok] - exact[ok]) / exact[ok])
+    peer = np.mean(np.abs(heat[ok] - exact[ok]) / exact[ok])
+    assert ours <= 0.01
+    assert ours < peer
+
+
+def test_intrinsic_triangulation_keeps_the_surface():
+    # Flips change faces, never the surface: every vertex keeps its angle sum, every face its
+    # triangle inequality, and the flipped edges are no longer than the two they replace allow.
+    from falloff.engine.intrinsic import delaunay
+
+    V, F = twisted_sphere(2000, 2.5)
+    F2, L2, orig, flips = delaunay(V, F)
+    assert flips > 500 and F2.shape == F.shape
+    L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+
+    def angle_sums(F_, L_):
+        out = np.zeros(len(V))
+        for c in range(3):
+            a, b, opp = L_[:, c], L_[:, (c + 2) % 3], L_[:, (c + 1) % 3]
+            cos = np.clip((a * a + b * b - opp * opp) / (2 * a * b), -1, 1)
+            np.add.at(out, F_[:, c], np.arccos(cos))
+        return out
+
+    np.testing.assert_allclose(angle_sums(F2, L2), angle_sums(F, L), atol=1e-6)
+    s = np.sort(L2, axis=1)
+    assert (s[:, 2] <= s[:, 0] + s[:, 1] + 1e-12).all()
+    # kept edges are the mesh's own, at their own length
+    assert np.allclose(L2[orig], np.linalg.norm(V[F2[:, [1, 2, 0]]] - V[F2], axis=2)[orig])
+    # new edges come in twin pairs; an edge flipped twice is counted once
+    assert (~orig).sum() % 2 == 0 and 0 < (~orig).sum() <= 2 * flips
