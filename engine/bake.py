@@ -953,41 +953,60 @@ def _recv_exactly(sock: Any, n: int, deadline: float) -> bytes:
 def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
     """Check that a Dask scheduler answers at ``address`` within ``timeout`` seconds.
 
-    A scheduler greets every connection with a length-prefixed handshake. The greeting is read
-    here with a deadline before ``distributed.Client`` connects, since the Client waits forever
-    on a peer that accepts and never answers, and allocates whatever length a non-Dask peer
-    (an HTTP server) seems to announce. Encrypted schemes are left to the Client's own timeout.
+    ``distributed.Client`` waits forever on a peer that accepts and never answers, and over
+    ``tcp://`` allocates whatever length a non-Dask peer (an HTTP server) seems to announce. So
+    the peer is asked first, with a deadline: over ``tcp://`` the scheduler's length-prefixed
+    greeting is read (and its length checked); over ``tls://`` / ``wss://`` the TLS handshake must
+    be answered; over ``ws://`` an HTTP request. ``ucx://`` and ``inproc://`` are not probed.
 
     Raises
     ------
     FalloffError
-        The peer refuses, stays silent, or sends something that is not a Dask greeting.
+        The peer refuses, stays silent, or greets with something that is not a Dask greeting.
     """
     import socket
+    import ssl
     import struct
 
     scheme, sep, rest = address.partition("://")
-    if sep and scheme != "tcp":
+    if not sep:
+        scheme, rest = "tcp", address
+    if scheme in ("ucx", "inproc"):
         return
-    host, port = _host_port(rest if sep else address)
+    host, port = _host_port(rest)
     deadline = time.monotonic() + timeout
+    silent = FalloffError(
+        f"the peer at {qclip(address, 80)} accepted the connection but did not answer within {timeout:g} s: it is "
+        "not a Dask scheduler (an HTTP server waits for a request), or it is stuck"
+    )
     try:
         with socket.create_connection((host, port), timeout=timeout) as sock:
+            if scheme in ("tls", "wss"):
+                ctx = ssl.create_default_context()
+                ctx.check_hostname = False
+                ctx.verify_mode = ssl.CERT_NONE  # only "does it answer": Dask checks certificates itself
+                sock.settimeout(max(deadline - time.monotonic(), 0.001))
+                try:
+                    with ctx.wrap_socket(sock, server_hostname=host):
+                        return
+                except ssl.SSLError:
+                    return  # it answered (e.g. it wants a client certificate): Dask takes it from here
+            if scheme == "ws":
+                sock.sendall(f"GET / HTTP/1.1\r\nHost: {host}\r\n\r\n".encode("ascii", "replace"))
+                _recv_exactly(sock, 1, deadline)
+                return
             head = _recv_exactly(sock, 8, deadline)
             (size,) = struct.unpack("<Q", head)
             if not 0 < size <= 1 << 20:  # a greeting is a few hundred bytes
                 raise FalloffError(
-                    f"the peer at {address} is not a Dask scheduler: it sent {qclip(head, 40)}, "
+                    f"the peer at {qclip(address, 80)} is not a Dask scheduler: it sent {qclip(head, 40)}, "
                     "not a Dask greeting (is that the dashboard's HTTP port? the scheduler listens on 8786)"
                 )
             _recv_exactly(sock, size, deadline)
     except TimeoutError:
-        raise FalloffError(
-            f"the peer at {address} accepted the connection but sent nothing within {timeout:g} s: it is not a "
-            "Dask scheduler (an HTTP server waits for a request), or it is stuck"
-        ) from None
+        raise silent from None
     except OSError as exc:
-        raise FalloffError(f"cannot reach a Dask scheduler at {address}: {exc.strerror or exc}") from None
+        raise FalloffError(f"cannot reach a Dask scheduler at {qclip(address, 80)}: {exc.strerror or exc}") from None
 
 
 def _run_dask(

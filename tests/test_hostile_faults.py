@@ -71,11 +71,14 @@ def test_weights_json_with_thousands_of_columns_imports(tmp_path):
 # ------------------------------------------------------------------ 4, 12. network peers, addresses
 
 
-@pytest.mark.parametrize("kind", ["silent", "http", "junk"])
-def test_a_peer_that_is_not_a_scheduler_fails_within_the_timeout(tmp_path, kind, capsys):
+@pytest.mark.parametrize(
+    "kind, scheme", [("silent", "tcp"), ("http", "tcp"), ("junk", "tcp"), ("silent", "tls"), ("silent", "ws")]
+)
+def test_a_peer_that_is_not_a_scheduler_fails_within_the_timeout(tmp_path, kind, scheme, capsys):
     """Items 4 and 12: a silent peer hung for over 150 s; an HTTP server made numpy ask for 3 EiB."""
     project = C.base_project(tmp_path)
     with C.peer(kind) as address, deadline(60):
+        address = address.replace("tcp://", f"{scheme}://")
         rc = main(["bake", str(project), "--out", str(tmp_path / "o"), "-q", "--scheduler", address,
                    "--connect-timeout", "1"])  # fmt: skip
     err = capsys.readouterr().err

@@ -288,6 +288,27 @@ def test_text_meshes_cut_short_never_load_smaller(tmp_path, fmt):
     assert failed > 0.9 * len(cuts)
 
 
+@pytest.mark.parametrize("fmt", ["ply", "stl", "glb"])
+def test_binary_meshes_cut_short_never_load_smaller(tmp_path, fmt):
+    """Item 6: binary PLY, STL and GLB cut anywhere fail with MeshFileError or load whole."""
+    m = _icosphere(1)
+    data = {
+        "ply": lambda: trimesh.exchange.ply.export_ply(m, encoding="binary"),
+        "stl": lambda: trimesh.exchange.stl.export_stl(m),
+        "glb": lambda: trimesh.exchange.gltf.export_glb(trimesh.Scene(m)),
+    }[fmt]()
+    p = tmp_path / f"cut.{fmt}"
+    for cut in range(0, len(data), 13):
+        p.write_bytes(data[:cut])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                got = Mesh.load(p)
+            except FalloffError:
+                continue
+        assert (got.n_vertices, got.n_faces) == (len(m.vertices), len(m.faces)), cut
+
+
 @pytest.mark.parametrize(
     "text, words",
     [
