@@ -145,3 +145,17 @@ def test_warm_compiles_the_kernels():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300, check=True)
     before, after = (int(v) for v in out.stdout.split())
     assert before == 0 and after >= 2, out.stdout  # the march and Dijkstra at least
+
+
+def test_a_busy_port_is_refused_and_a_free_one_found():
+    import socket
+
+    from falloff.widget import serve as S
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        with pytest.raises(AppError, match=f"port {busy} is in use"):
+            S._pick_port(busy)
+    assert S._pick_port(None) >= S.DEFAULT_PORT

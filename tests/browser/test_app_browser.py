@@ -224,3 +224,26 @@ def test_save_writes_the_project_in_the_folder(page):
     page.locator(".falloff-app-message", has_text="Saved").wait_for(timeout=30_000)
     rig = Rig.open(target)
     assert len(rig[0].focal) > 0
+
+
+def test_the_command_opens_the_browser_on_its_address(tmp_path):
+    """Without --no-browser the page opens in the browser ($BROWSER here: a script noting the address)."""
+    seen = tmp_path / "opened.txt"
+    fake = tmp_path / "fake-browser"
+    fake.write_text(f"#!/bin/sh\necho \"$1\" >> {seen}\n")
+    fake.chmod(0o755)
+    port = _free_port()
+    env = dict(os.environ, BROWSER=str(fake))
+    cmd = [sys.executable, "-m", "falloff.engine.cli", "app", str(meshes_dir() / "cow.obj"), "--port", str(port)]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        line = proc.stdout.readline()
+        url = f"http://127.0.0.1:{port}/"
+        assert url in line
+        deadline = time.monotonic() + 20
+        while not (seen.exists() and seen.read_text().strip()) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert seen.read_text().split() == [url]
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
