@@ -84,10 +84,15 @@ def test_brush_stroke_paints_control_points(lab_page):
     p.click_button("falloff-mode", "Paint")
     p.value("setattr(editor.radius, 'value', 0.12)")
     cvs = [4 * 10 + 4, 4 * 10 + 5, 4 * 10 + 6]  # along a row, in the middle
-    p.stroke(px(p, cvs), steps=6)
+    # the stroke runs a little past both ends, so its first and last dabs cover the end CVs even
+    # when a busy machine coalesces mouse moves
+    ends = px(p, [4 * 10 + 3, 4 * 10 + 7])
+    path = px(p, cvs)
+    path = np.vstack([0.5 * (ends[0] + path[0]), path, 0.5 * (ends[1] + path[-1])])
+    p.stroke(path, steps=6)
     settle(p)
     focal = p.value("editor.rig[editor.active].focal.tolist()")
-    assert set(cvs) <= set(focal) and len(focal) < 20, focal
+    assert set(cvs) <= set(focal) <= set(range(43, 48)), focal
     after = p.snap_changed("nurbs-02-focal", before)
     assert count_hue(after, FOCAL_HUE) > count_hue(before, FOCAL_HUE) + 150, "the focal CVs / surface did not turn red"
 
