@@ -133,18 +133,25 @@ def test_command_checks_its_file_before_serving(tmp_path, capsys):
 
 
 def test_warm_compiles_the_kernels():
-    """In a fresh process (this one may have compiled them already), warm() leaves them compiled."""
+    """In a fresh process, warm() leaves the engine's numba entry kernels compiled (or loaded from the cache).
+
+    Kernels only called from other kernels are compiled inside their callers and keep no signature
+    of their own, so the check counts: the march, Dijkstra and the intrinsic flips at least.
+    """
     probe = (
-        "from falloff.engine import fmm\n"
+        "import importlib, pathlib, falloff.engine as E\n"
         "from falloff.engine.warmup import warm\n"
-        "kernels = [v for v in vars(fmm).values() if type(v).__name__ == 'CPUDispatcher']\n"
+        "files = pathlib.Path(E.__file__).parent.glob('*.py')\n"
+        "mods = [importlib.import_module('falloff.engine.' + p.stem) for p in files if 'from numba' in p.read_text()]\n"
+        "kernels = [v for m in mods for v in vars(m).values() if type(v).__name__ == 'CPUDispatcher']\n"
         "before = sum(bool(k.signatures) for k in kernels)\n"
         "warm()\n"
         "print(before, sum(bool(k.signatures) for k in kernels))\n"
     )
-    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300, check=True)
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
     before, after = (int(v) for v in out.stdout.split())
-    assert before == 0 and after >= 2, out.stdout  # the march and Dijkstra at least
+    assert before == 0 and after >= 3, out.stdout
 
 
 def test_a_busy_port_is_refused_and_a_free_one_found():
