@@ -4,8 +4,8 @@
 
 Starts JupyterLab on a copy of notebooks/01-quickstart.ipynb in a temporary folder (its own
 Jupyter config, data, runtime and IPython dirs: nothing of the user's is read or written), runs
-every cell in the browser (the quickstart's editor starts in front of the cow), and screenshots
-the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chromium flags).
+every cell in the browser (the quickstart's editor starts in front of the cow), shows the posed head
+in Paint mode with symmetry on, and screenshots the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chromium flags).
 """
 
 from __future__ import annotations
@@ -72,6 +72,11 @@ def main() -> int:
                 page = LabPage(browser, url, f"notebooks/{NOTEBOOK}", Path(tmp), {"width": 1280, "height": 1400})
                 page.open_and_run(timeout=300)
                 page.value("editor.last_error")  # waits until the editor has drawn
+                # the head deformer posed, in Paint mode with symmetry on: the pose sliders and the new tools show
+                page.run(
+                    "editor.select_deformer('head'); editor.set_display('deformed'); editor.set_mode('paint')\n"
+                    "editor.set_symmetry('x'); editor.wait()"
+                )
                 # hover over a visible neck vertex half-way down the falloff: the readout shows its numbers
                 page.run(HOVER)
                 px, py = page.value("_hover_px()")

@@ -40,6 +40,7 @@ class PosePanel:
     def __init__(self, scale: float, on_pose: Callable[[np.ndarray, np.ndarray], Any], on_rest: Callable) -> None:
         self.on_pose = on_pose
         self._syncing = False
+        self._shown: tuple | None = None
         self.fine = False
         lim = scale / 4
         self._full = [(-lim, lim, scale / 1000)] * 3 + [(-180.0, 180.0, 0.5)] * 3
@@ -131,10 +132,15 @@ class PosePanel:
         else:
             t, r = P.control_pose(control)
             self.hint.value = f"<span style='color:#555'>{kind} control: move it, see the skin follow</span>"
+        key = (kind, tuple(np.round(np.r_[t, r], 9)))
+        if key == self._shown:  # nothing changed: send nothing (this runs after every rig change)
+            return
+        self._shown = key
         self._set_values(np.r_[t, r])
         for k, (s, f) in enumerate(zip(self.sliders, self.fields, strict=True)):
             off = control is None or (k >= 3 and kind != "matrix")
-            s.disabled = f.disabled = off
+            if s.disabled != off:
+                s.disabled = f.disabled = off
         self.rest_button.disabled = control is None
 
     def _set_values(self, values: np.ndarray) -> None:
@@ -156,6 +162,8 @@ class PosePanel:
             lo, hi, step = v - half, v + half, step / 20
         else:
             lo, hi = min(lo, v), max(hi, v)  # a pose set from code outside the range still shows
+        if (s.min, s.max, s.step) == (lo, hi, step):
+            return
         if lo > s.max:  # set the side that keeps min <= max first
             s.max, s.min = hi, lo
         else:
@@ -165,6 +173,7 @@ class PosePanel:
     def set_fine(self, on: bool) -> None:
         """Fine mode: each slider spans a small range round its current value."""
         self.fine = bool(on)
+        self._shown = None
         if self.fine_box.value != self.fine:
             self.fine_box.value = self.fine
         self._set_values(self.values)
@@ -174,6 +183,7 @@ class PosePanel:
         if self._syncing:
             return
         v = self.values
+        self._shown = None
         self._syncing = True
         try:
             for f, x in zip(self.fields, v, strict=True):
@@ -188,6 +198,7 @@ class PosePanel:
                 return
             v = self.values
             v[k] = float(change["new"])
+            self._shown = None
             self._set_values(v)
             self.on_pose(v[:3], v[3:])
 

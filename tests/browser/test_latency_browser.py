@@ -170,3 +170,115 @@ def test_brush_latency_on_ogre(lab, browser, artifacts):
         p.snap_page("11-ogre-editor")
     finally:
         p.close()
+
+
+# Every action the issue times, from the input event to the next frame after the new colours (or
+# positions) were uploaded, timed inside the page: a dab, Undo, Redo, a display switch, a step of a
+# warp-curve drag. Written to test-artifacts/browser/latency-ogre-editor.json; no time is asserted.
+HOOK_UP_JS = """() => {
+  const rec = window.__falloffLatency;
+  if (rec.up) return;
+  rec.up = []; rec.move = [];
+  // on window, capture phase: d3's drag (bqplot) stops moves there, before they reach the document
+  window.addEventListener("mouseup", () => rec.up.push(performance.now()), true);
+  window.addEventListener("mousemove", () => rec.move.push(performance.now()), true);
+  const take = rec.take;
+  rec.take = () => { const out = take(); out.up = rec.up; out.move = rec.move; rec.up = []; rec.move = [];
+                     return out; };
+}"""
+
+
+def _median(values: list) -> int | None:
+    got = [v for v in values if v is not None]
+    return round(float(np.median(got))) if got else None
+
+
+def _from(rec: dict, start: str) -> float | None:
+    """Time from the first ``start`` event ("down" or "up") to the frame after the next upload."""
+    if not rec.get(start):
+        return None
+    t0 = rec[start][0]
+    up = [t for t in rec["upload"] if t >= t0]
+    fr = [t for t in rec["frame"] if up and t >= up[0]]
+    return fr[0] - t0 if fr else None
+
+
+def test_editor_latency_on_ogre(lab, browser, artifacts):
+    mesh = copy_mesh(lab, "ogre.obj")
+    write_notebook(lab["root"] / "editor_ogre2.ipynb", mesh)
+    p = LabPage(browser, lab["url"], "editor_ogre2.ipynb", artifacts, VIEWPORT)
+    try:
+        p.open_and_run(timeout=240)
+        p.run(HELPERS)
+        settle(p)
+        n = p.value("editor.mesh.n_vertices")
+        p.page.evaluate(HOOK_JS, n * 3)
+        p.page.evaluate(HOOK_UP_JS)
+        take = lambda: p.page.evaluate("window.__falloffLatency.take()")  # noqa: E731
+        p.click_button("falloff-mode", "Paint")
+        _, px = visible_points(p, [(0.0, 0.2), (-0.08, 0.0), (0.08, -0.3), (0.0, -0.1), (-0.05, 0.45)])
+        out: dict[str, list] = {"dab": [], "undo": [], "redo": [], "display": [], "curve_drag": []}
+        for xy in px:
+            ((x, y),) = p.to_page([xy])
+            p.page.mouse.move(x, y)
+            p.page.wait_for_timeout(400)
+            take()
+            p.page.mouse.down()
+            p.page.wait_for_timeout(1500)
+            p.page.mouse.up()
+            settle(p)
+            out["dab"].append(_from(take(), "down"))
+        p.page.mouse.move(5, 5)
+        for what in ("undo", "undo", "undo", "redo", "redo", "redo"):
+            settle(p)
+            take()
+            p.click(f".falloff-{what}")
+            p.page.wait_for_timeout(2000)
+            out[what].append(_from(take(), "down"))
+        for label in ("Weights", "Regions", "Weights", "Regions"):
+            settle(p)
+            take()
+            p.click_button("falloff-display", label)
+            p.page.wait_for_timeout(2000)
+            out["display"].append(_from(take(), "down"))
+        # a falloff round the dabs, so that the warp changes the weights
+        p.run(
+            "_f = _np.zeros(editor.mesh.n_vertices, bool); _f[editor.rig[0].focal] = True\n"
+            "editor.rig.set_regions(0, falloff=_S.grow(editor.mesh, _f, 10) & ~_f)"
+        )
+        p.click_button("falloff-display", "Weights")
+        p.click_button("falloff-warp-preset", "Custom")
+        settle(p)
+        dots = p.page.locator(".falloff-curve path.dot")
+        for k in range(3):
+            d = dots.nth(2)
+            d.scroll_into_view_if_needed()
+            b = d.bounding_box()
+            x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+            m = p.page.mouse
+            m.move(x, y)
+            settle(p)
+            take()
+            m.down()
+            m.move(x, y + (24 if k % 2 == 0 else -24), steps=2)  # the drag's first step
+            p.page.wait_for_timeout(2500)
+            out["curve_drag"].append(_from(take(), "move"))
+            m.up()
+            settle(p)
+        sent = p.value("getattr(editor.viewport, 'colors_sent', None)")
+        report = {
+            "mesh": "ogre.obj",
+            "vertices": n,
+            "ms": {k: [None if v is None else round(v) for v in vs] for k, vs in out.items()},
+            "median_ms": {k: _median(vs) for k, vs in out.items()},
+            "colour_bytes_per_upload": 3 * n,
+            "colour_uploads": sent,
+            "note": "in-page: input event (press; for the curve one drag step) -> first colour/position upload "
+            "after it -> next animation frame; None: nothing was uploaded (nothing changed on screen)",
+        }
+        (artifacts / "latency-ogre-editor.json").write_text(json.dumps(report, indent=2))
+        print("\neditor latency on ogre:", json.dumps(report, indent=2))
+        assert any(v is not None for v in out["dab"]), "no dab ever reached the canvas"
+        assert any(v is not None for v in out["undo"]), "no undo ever reached the canvas"
+    finally:
+        p.close()
