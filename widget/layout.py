@@ -34,6 +34,7 @@ CSS = """
 .falloff-editor .falloff-readout { font-family: var(--jp-code-font-family, monospace); font-size: 12px;
   height: 44px; line-height: 18px; overflow: hidden; white-space: nowrap; text-overflow: ellipsis; }
 .falloff-editor .falloff-radius-label { white-space: nowrap; }
+.falloff-editor .falloff-readout .widget-html-content { line-height: 18px; }
 .falloff-editor .falloff-viewport { border: 1px solid #c8ccd2; border-radius: 3px; }
 .falloff-editor .falloff-grip { cursor: nwse-resize; user-select: none; color: #889; font-size: 12px; }
 .falloff-editor .widget-toggle-buttons .widget-toggle-button { padding: 0 4px; }

@@ -150,9 +150,15 @@ class PosePanel:
                 v = float(values[k])
                 self._fit_range(k, v)
                 s.value = v
-                f.value = round(v, 6)
+                f.value = self._shown_number(k, v)
         finally:
             self._syncing = False
+
+    def _shown_number(self, k: int, v: float) -> float:
+        """What a number field shows: degrees to 0.001, moves to a millionth of the mesh size."""
+        lo, hi, _ = self._full[k]
+        digits = 3 if k >= 3 else max(3, 6 - int(np.floor(np.log10(max(hi - lo, 1e-12)))))
+        return round(v, digits)
 
     def _fit_range(self, k: int, v: float) -> None:
         s = self.sliders[k]
@@ -186,8 +192,8 @@ class PosePanel:
         self._shown = None
         self._syncing = True
         try:
-            for f, x in zip(self.fields, v, strict=True):
-                f.value = round(float(x), 6)
+            for k, (f, x) in enumerate(zip(self.fields, v, strict=True)):
+                f.value = self._shown_number(k, float(x))
         finally:
             self._syncing = False
         self.on_pose(v[:3], v[3:])
