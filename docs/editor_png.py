@@ -5,7 +5,8 @@
 Starts JupyterLab on a copy of notebooks/01-quickstart.ipynb in a temporary folder (its own
 Jupyter config, data, runtime and IPython dirs: nothing of the user's is read or written), runs
 every cell in the browser (the quickstart's editor starts in front of the cow), shows the posed head
-in Paint mode with symmetry on, and screenshots the editor widget. Browser helpers come from tests/browser (``LabPage``, the Chromium flags).
+in Paint mode with symmetry on, and screenshots the editor widget. Browser helpers come from
+tests/browser (``LabPage``, the Chromium flags).
 """
 
 from __future__ import annotations
