@@ -282,3 +282,59 @@ def test_editor_latency_on_ogre(lab, browser, artifacts):
         assert any(v is not None for v in out["undo"]), "no undo ever reached the canvas"
     finally:
         p.close()
+
+
+def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
+    """A dab on the 655,362-vertex icosphere, press -> frame, timed in the page (reported, not asserted)."""
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [
+        nbformat.v4.new_code_cell(
+            "import trimesh\nfrom falloff.engine import Mesh, Rig\nfrom falloff.widget import WeightEditor\n"
+            "mesh = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=8))\n"
+            "editor = WeightEditor(Rig(mesh), width=640, height=480)\neditor"
+        )
+    ]
+    nbformat.write(nb, str(lab["root"] / "sphere655k.ipynb"))
+    p = LabPage(browser, lab["url"], "sphere655k.ipynb", artifacts, VIEWPORT)
+    try:
+        t0 = time.monotonic()
+        p.open_and_run(timeout=400)
+        p.run(HELPERS)
+        settle(p)
+        opened_s = time.monotonic() - t0
+        n = p.value("editor.mesh.n_vertices")
+        p.page.evaluate(HOOK_JS, n * 3)
+        p.click_button("falloff-mode", "Paint")
+        _, px = visible_points(p, [(0.0, 0.2), (-0.2, 0.0), (0.2, -0.2)])
+        frame_ms, kernel_ms = [], []
+        for xy in px:
+            ((x, y),) = p.to_page([xy])
+            p.page.mouse.move(x, y)
+            p.page.wait_for_timeout(1500)
+            p.page.evaluate("window.__falloffLatency.take()")
+            p.page.mouse.down()
+            p.page.wait_for_timeout(6000)
+            p.page.mouse.up()
+            settle(p)
+            lat = _frame_latency(p.page.evaluate("window.__falloffLatency.take()"))
+            frame_ms.append(None if lat is None else round(lat["press_to_frame_ms"]))
+            ev = p.value("[(t, e) for t, e in editor.events]")
+            downs = [t for t, e in ev if e == "down"]
+            draws = [t for t, e in ev if e.startswith("draw") and downs and t > downs[-1]]
+            if downs and draws:
+                kernel_ms.append(round((draws[0] - downs[-1]) * 1000, 1))
+        report = {
+            "mesh": "icosphere(8)",
+            "vertices": n,
+            "open_and_first_draw_s": round(opened_s, 1),
+            "in_page_press_to_frame_ms": frame_ms,
+            "kernel_press_to_recolor_sent_ms": kernel_ms,
+        }
+        (artifacts / "latency-sphere655k.json").write_text(json.dumps(report, indent=2))
+        print("\ndab latency on the 655k sphere:", json.dumps(report, indent=2))
+        assert p.value("len(editor.rig[0].focal)") > 0
+    finally:
+        p.close()
