@@ -49,6 +49,9 @@ import glob
 import hashlib
 import json
 import os
+import socket
+import ssl
+import struct
 import sys
 import time
 import unicodedata
@@ -812,20 +815,51 @@ def bake(
         results[i] = r
         bar.update(r)
 
+    clobbers = _overwrites_inputs(items)
+    good = [i for i in range(len(items)) if i not in clobbers]
+    todo = [items[i] for i in good]
+
+    def record_todo(j: int, r: BakeResult) -> None:
+        record(good[j], r)
+
     bar.start()
     try:
         for r in extra:
             bar.update(r)
-        if mode == "serial":
-            for i, it in enumerate(items):
-                record(i, BakeResult.from_dict(bake_item(it, on_start)))
+        for i, why in clobbers.items():
+            record(i, BakeResult(items[i].project, items[i].name, "failed", error=f"FalloffError: {why}"))
+        if not todo:
+            pass
+        elif mode == "serial":
+            for j, it in enumerate(todo):
+                record_todo(j, BakeResult.from_dict(bake_item(it, on_start)))
         elif mode == "processes":
-            _run_processes(items, workers, on_start, record)
+            _run_processes(todo, workers, on_start, record_todo)
         else:
-            _run_dask(items, scheduler, split_vertices, on_start, record, connect_timeout)
+            _run_dask(todo, scheduler, split_vertices, on_start, record_todo, connect_timeout)
     finally:
         bar.close()
     return [results[i] for i in range(len(items))] + extra
+
+
+def _overwrites_inputs(items: Sequence[BakeItem]) -> dict[int, str]:
+    """Items one of whose outputs (or manifest) is a project or target mesh of the batch, and why.
+
+    No output may replace an input: such an item is not baked at all (it fails, saying which).
+    """
+    inputs: dict[str, str] = {}
+    for it in items:
+        for path in (it.project, it.target_mesh):
+            if path is not None:
+                inputs[os.path.realpath(path)] = path
+    out = {}
+    for i, it in enumerate(items):
+        for path in [*(it.output(f) for f in it.formats), it.manifest]:
+            hit = inputs.get(os.path.realpath(path))
+            if hit is not None:
+                out[i] = f"its output {clip(path)} would replace the input {clip(hit)}; bake into another --out folder"
+                break
+    return out
 
 
 # What a worker needs, imported once in the fork server rather than in every worker.
@@ -964,10 +998,6 @@ def probe_scheduler(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
     FalloffError
         The peer refuses, stays silent, or greets with something that is not a Dask greeting.
     """
-    import socket
-    import ssl
-    import struct
-
     scheme, sep, rest = address.partition("://")
     if not sep:
         scheme, rest = "tcp", address

@@ -89,11 +89,7 @@ def _pairs(value: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
         raise RegionError(f"{what} indices must be integers")
     if not np.isfinite(v).all():
         raise RegionError(f"{what} values must be finite numbers")
-    if i.size and i.min() < 0:
-        raise RegionError(f"{what} index {int(i.min())} is negative")
-    if i.size and i.max() > np.iinfo(np.int64).max:  # uint64 beyond int64 would wrap to negative
-        raise RegionError(f"{what} index {int(i.max())} is out of range")
-    i = i.astype(np.int64)
+    i = vertex_indices(i, None, what, unique=False)  # the one check: negative, beyond int64, 0/1 masks
     # Keep the last value given for a repeated index.
     _, last = np.unique(i[::-1], return_index=True)
     keep = np.sort(len(i) - 1 - last)

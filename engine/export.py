@@ -19,11 +19,14 @@ import binascii
 import json
 import os
 import re
+import zipfile
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+from defusedxml import DefusedXmlException
+from defusedxml.ElementTree import ParseError, fromstring
 
 from ._files import atomic_write, check_regular, file_mode, read_regular
 from .errors import ExportError, ProjectFileError, qclip
@@ -52,6 +55,7 @@ JSON_FORMAT = "falloff-weights"
 JSON_VERSION = 1
 _MAX_READ = 2**31  # bytes: refuse to read weight files larger than this
 _MAX_CELLS = 2**28  # weights in one matrix read from a file (2 GiB of float64)
+_SPARSE_BYTES = 64 << 20  # a matrix sized only by a sparse file's largest index: at most this, or 64 x the file
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -152,8 +156,6 @@ def write_npz(path: str | os.PathLike[str], weights: Any, names: Sequence[str], 
 
 def _check_npz_sizes(buf: Any, p: str, n_vertices: int | None) -> None:
     """Read the ``weights`` and ``names`` array headers and refuse sizes the file cannot back."""
-    import zipfile
-
     with zipfile.ZipFile(buf) as zf:
         members = {i.filename: i for i in zf.infolist()}
         shapes = {}
@@ -320,7 +322,8 @@ def write_maya(
         "<deformerWeight>",
         "  <headerInfo "
         + _xml_attrs(
-            fileName=os.path.abspath(os.fspath(path)).replace(os.sep, "/"),
+            # a path's undecodable bytes (surrogateescape) shown as U+FFFD: it is only informative
+            fileName=os.fsencode(os.path.abspath(os.fspath(path))).decode("utf-8", "replace").replace(os.sep, "/"),
             worldMatrix=" ".join(_fmt(v) for v in np.eye(4).reshape(-1)) + " ",
         )
         + "/>",
@@ -394,9 +397,6 @@ def read_maya(
     Parsed with :mod:`defusedxml`: DOCTYPE and ENTITY declarations are refused in any encoding
     (no entity expansion, no external resources).
     """
-    from defusedxml import DefusedXmlException
-    from defusedxml.ElementTree import ParseError, fromstring
-
     p = os.fspath(path)
     data = _read_bytes(p, "Maya deformerWeights")
     try:
@@ -448,6 +448,12 @@ def read_maya(
     n = n_vertices if n_vertices is not None else (shape_size if shape_size is not None else top)
     if top > n:
         raise ExportError(f"{p} has weights for vertex {top - 1} but the mesh has {n} vertices")
+    if n_vertices is None and shape_size is None and n * len(cols) * 8 > max(_SPARSE_BYTES, 64 * len(data)):
+        # Only the largest index says how many vertices there are: 100 bytes must not make 800 MB.
+        raise ExportError(
+            f"{p} lists a point at vertex {top - 1} but no <shape> with the vertex count; pass n_vertices= "
+            "(rig.import_weights does) to read such a sparse file"
+        )
     _check_cells(n, len(cols), p)
     w = np.empty((n, len(cols)))
     for j, (_, pts, default) in enumerate(cols):

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import io
 import itertools
+import json
 import os
 import warnings
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+from urllib.parse import unquote
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,6 +52,22 @@ def import_open3d() -> Any:
     import open3d
 
     return open3d
+
+
+def _check_gltf_uris(path: Path) -> None:
+    """Refuse a .gltf whose buffers or images name a FIFO, a device or a folder (trimesh would block)."""
+    try:
+        doc = json.loads(read_regular(path, "mesh file", MeshFileError, MAX_FILE_BYTES))
+    except (ValueError, RecursionError):
+        return  # not JSON: trimesh says what is wrong
+    if not isinstance(doc, dict):
+        return
+    for key in ("buffers", "images"):
+        items = doc.get(key)
+        for item in items if isinstance(items, list) else ():
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:"):
+                check_regular(path.parent / unquote(uri), f"file named by {path.name}", MeshFileError)
 
 
 class DegenerateFacesWarning(UserWarning):
@@ -186,8 +204,10 @@ class Mesh:
             data = read_regular(p, "mesh file", MeshFileError, MAX_FILE_BYTES)
             check_mesh_bytes(data, ext, p.name)
             source = io.BytesIO(data)
-        else:  # glTF may name other files beside it: trimesh opens them, after this check
+        else:  # glTF may name other files beside it: trimesh opens them, after these checks
             check_regular(p, "mesh file", MeshFileError)
+            if ext == ".gltf":
+                _check_gltf_uris(p)
         try:
             # process=False keeps vertices exactly as stored, so painted indices stay valid.
             loaded = trimesh.load(
@@ -218,7 +238,8 @@ class Mesh:
         if len(loaded.vertices) == 0:
             raise EmptyMeshError(f"{p.name}: the file has no vertices")
         try:
-            mesh = cls(loaded.vertices, faces, name=p.stem)
+            # A file name's undecodable bytes (surrogateescape) would make a name no file can store.
+            mesh = cls(loaded.vertices, faces, name=os.fsencode(p.stem).decode("utf-8", "replace"))
         except MeshError as exc:
             raise type(exc)(f"{p.name}: {exc}") from None
         mesh.source = str(p)

@@ -439,3 +439,23 @@ def test_warp_by_name_and_bad_control_positions():
         MatrixControl().pivot = "abc"
     with pytest.raises(ControlError):
         Deformer("x", position="abc")
+
+
+def test_no_output_replaces_an_input(tmp_path):
+    """Item 5: a project (or target mesh) whose path is an output of the batch is never overwritten."""
+    C.base_rig().save(tmp_path / "a.npz")  # a project file that happens to end in .npz
+    before = (tmp_path / "a.npz").read_bytes()
+    C.base_rig().save(tmp_path / "b.falloff")
+    res = bake([tmp_path / "a.npz", tmp_path / "b.falloff"], tmp_path, "npz", mode="serial")
+    assert [r.status for r in res] == ["failed", "baked"] and "would replace the input" in res[0].error
+    assert (tmp_path / "a.npz").read_bytes() == before and Rig.open(tmp_path / "a.npz").names == ["a", "b"]
+
+
+def test_corrections_use_the_same_index_check():
+    """Item 9: offsets and overrides go through the one check (0/1 masks, uint64, negative)."""
+    d = Deformer("x")
+    for idx, words in (([0, 1, 1, 0], "mask given as numbers"), ([-1], "negative"), ([2**64 - 1], "out of range")):
+        with pytest.raises(RegionError, match=words):
+            d.set_offsets(np.array(idx, dtype=np.uint64 if idx == [2**64 - 1] else np.int64), 0.1)
+    d.set_overrides([3, 1], [0.5, 0.25])
+    assert d.overrides[0].tolist() == [1, 3] and d.overrides[1].tolist() == [0.25, 0.5]

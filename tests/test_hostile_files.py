@@ -574,3 +574,37 @@ def test_a_stored_mask_of_the_wrong_length_fails_at_open(tmp_path):
     _set_spec(p, lambda s: s.update(focal=[True, False, True, False, False]))
     with pytest.raises(ProjectFileError, match="does not fit the mesh.*5 entries"):
         Rig.open(p)
+
+
+def test_a_sparse_maya_file_cannot_declare_vertices_by_its_largest_index(tmp_path):
+    """Item 7: one point at vertex 1e8 and no <shape>: 100 bytes must not make an 800 MB matrix."""
+    p = tmp_path / "sparse.xml"
+    p.write_text('<deformerWeight><weights source="j"><point index="100000000" value="1"/></weights></deformerWeight>')
+    with pytest.raises(ExportError, match="pass n_vertices="):
+        export.read_maya(p)
+    p.write_text('<deformerWeight><weights source="j"><point index="30" value="0.5"/></weights></deformerWeight>')
+    w, names = export.read_maya(p)  # small sparse files still read without n_vertices
+    assert w.shape == (31, 1) and w[30, 0] == 0.5 and names == ["j"]
+    assert C.base_rig().import_weights(p, create=True) == ["j"]  # the rig gives the count
+
+
+def test_a_gltf_naming_a_fifo_fails_fast(tmp_path):
+    """Item 4: a .gltf whose buffer is a FIFO (trimesh would open and block on it)."""
+    C.fifo(tmp_path, "buf.bin")
+    doc = {"asset": {"version": "2.0"}, "buffers": [{"uri": "buf.bin", "byteLength": 36}]}
+    (tmp_path / "m.gltf").write_text(json.dumps(doc))
+    with deadline(), pytest.raises(MeshFileError, match="FIFO"):
+        Mesh.load(tmp_path / "m.gltf")
+
+
+def test_a_file_name_that_is_not_utf8(tmp_path):
+    """Item 17: a mesh file named with undecodable bytes gives a name every file format can store."""
+    raw = os.fsencode(str(tmp_path)) + b"/\xff\xfeshape.obj"
+    with open(raw, "wb") as f:
+        f.write(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    m = Mesh.load(os.fsdecode(raw))
+    assert m.name == "\ufffd\ufffdshape"
+    rig = Rig(m, [Deformer("a", focal=[0], falloff=[1, 2])])
+    rig.save(tmp_path / "p.falloff")
+    assert Rig.open(tmp_path / "p.falloff").mesh.name == m.name
+    rig.export_maya(os.fsdecode(os.fsencode(str(tmp_path)) + b"/\xffw.xml"))  # a path XML cannot hold verbatim
