@@ -12,10 +12,12 @@ import importlib.util
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import webbrowser
 from collections.abc import Callable
@@ -85,6 +87,28 @@ def _wait_listening(port: int, proc: subprocess.Popen, timeout: float) -> bool:
     return False
 
 
+def _stop_on_signals() -> Callable[[], None]:
+    """Turn SIGTERM and SIGHUP into SystemExit, so the server is stopped on the way out.
+
+    Returns the function that puts the previous handlers back. Off the main thread (where Python
+    cannot set handlers) it does nothing.
+    """
+
+    def stop(_signum: int, _frame: object) -> None:
+        raise SystemExit(0)
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    names = [s for s in ("SIGTERM", "SIGHUP") if hasattr(signal, s)]
+    previous = {name: signal.signal(getattr(signal, name), stop) for name in names}
+
+    def restore() -> None:
+        for name, handler in previous.items():
+            signal.signal(getattr(signal, name), handler)
+
+    return restore
+
+
 def serve(
     source: str | os.PathLike[str] | None = None,
     *,
@@ -138,6 +162,7 @@ def serve(
         log_path = folder / "voila.log"
         with open(log_path, "w") as log:
             proc = subprocess.Popen(cmd, env=env, cwd=tmp, stdout=log, stderr=subprocess.STDOUT)
+        stopped = _stop_on_signals()  # a plain `kill` must not leave Voila and its kernel running
         try:
             if not _wait_listening(port, proc, timeout=90):
                 proc.terminate()
@@ -150,10 +175,13 @@ def serve(
             return proc.wait()
         except KeyboardInterrupt:
             return 0
+        except SystemExit:
+            return 0
         finally:
+            stopped()
             if proc.poll() is None:
                 proc.terminate()
                 try:
-                    proc.wait(timeout=15)
+                    proc.wait(timeout=30)
                 except subprocess.TimeoutExpired:
                     proc.kill()

@@ -52,12 +52,38 @@ def app(tmp_path_factory):
         m = re.search(r"http://127\.0\.0\.1:(\d+)/", line)
         assert m and int(m.group(1)) == port, f"falloff app printed {line!r}"
         yield {"url": m.group(0), "work": work}
+        servers = children(proc.pid)
+        assert servers, "falloff app runs Voila as its child"
+        proc.terminate()  # what `kill PID` does: Voila and its kernel must go with it
+        proc.wait(timeout=60)
+        deadline = time.monotonic() + 30
+        while any(alive(p) for p in servers) and time.monotonic() < deadline:
+            time.sleep(0.3)
+        assert not any(alive(p) for p in servers), "Voila outlived falloff app"
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
+        if proc.poll() is None:
             proc.kill()
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
 
 
 @pytest.fixture(scope="module")
@@ -246,4 +272,4 @@ def test_the_command_opens_the_browser_on_its_address(tmp_path):
         assert seen.read_text().split() == [url]
     finally:
         proc.terminate()
-        proc.wait(timeout=20)
+        proc.wait(timeout=60)
