@@ -1,4 +1,4 @@
-"""The quickstart notebook renders in Voila: no 404 hang, its screenshot shows, the cow is framed.
+"""Notebooks in Voila: the quickstart renders (no 404 hang, its screenshot shows, the cow framed); an editor opened from a path leaves no "model not found" line.
 
 Voila used to answer the quickstart's ``../docs/editor.png`` with a 404 and its page never finished
 loading. The notebook is served from a copy of notebooks/ alone (nothing beside it, as on a class
@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from .conftest import ROOT, _free_port
+from .conftest import ROOT, _free_port, copy_mesh
 
 pytestmark = pytest.mark.browser
 
@@ -32,6 +32,7 @@ def voila(tmp_path_factory):
     root = base / "notebooks"
     root.mkdir()
     shutil.copy(ROOT / "notebooks" / "01-quickstart.ipynb", root)
+    write_notebook(root / "editor_from_path.ipynb", copy_mesh({"root": root}, "homer.obj"))
     env = dict(os.environ)
     for name in ("config", "data", "runtime", "ipython"):
         (base / name).mkdir()
@@ -40,8 +41,7 @@ def voila(tmp_path_factory):
         JUPYTER_RUNTIME_DIR=str(base / "runtime"), IPYTHONDIR=str(base / "ipython"), JUPYTER_PLATFORM_DIRS="1",
     )
     port = _free_port()
-    cmd = [sys.executable, "-m", "voila", "01-quickstart.ipynb", "--no-browser", f"--port={port}",
-           "--Voila.ip=127.0.0.1"]
+    cmd = [sys.executable, "-m", "voila", "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1"]
     with open(base / "voila.log", "w") as log:
         proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
     deadline = time.monotonic() + 60
@@ -52,7 +52,7 @@ def voila(tmp_path_factory):
             if s.connect_ex(("127.0.0.1", port)) == 0:
                 break
         time.sleep(0.3)
-    yield {"url": f"http://127.0.0.1:{port}/", "log": base / "voila.log"}
+    yield {"url": f"http://127.0.0.1:{port}/voila/render/", "log": base / "voila.log"}
     proc.terminate()
     try:
         proc.wait(timeout=20)
@@ -64,7 +64,7 @@ def test_quickstart_renders_in_voila(voila, browser, artifacts):
     page = browser.new_page(viewport={"width": 1440, "height": 1000})
     try:
         t0 = time.monotonic()
-        page.goto(voila["url"], timeout=120_000)
+        page.goto(voila["url"] + "01-quickstart.ipynb", timeout=120_000)
         canvas = page.locator(".falloff-viewport canvas").first
         canvas.wait_for(timeout=120_000)
         seconds = time.monotonic() - t0
@@ -83,5 +83,28 @@ def test_quickstart_renders_in_voila(voila, browser, artifacts):
         centre = np.array([(xs.min() + xs.max()) / 2 / a.shape[1], (ys.min() + ys.max()) / 2 / a.shape[0]])
         np.testing.assert_allclose(centre, [0.5, 0.5], atol=0.12)  # framed (the posed head rises), not in a corner
         assert xs.min() > 0 and ys.min() > 0 and xs.max() < a.shape[1] - 1 and ys.max() < a.shape[0] - 1
+    finally:
+        page.close()
+
+
+def write_notebook(path: Path, mesh: Path) -> None:
+    """A notebook that hands the editor a file path (it shows a progress bar while reading it)."""
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nb.cells = [nbformat.v4.new_code_cell(f"from falloff.widget import WeightEditor\nWeightEditor({mesh.name!r})")]
+    nbformat.write(nb, str(path))
+
+
+def test_editor_from_a_path_shows_no_widget_error(voila, browser):
+    """The reading bar closes before Voila draws the outputs: no "model not found" line is left."""
+    page = browser.new_page(viewport={"width": 1440, "height": 1000})
+    try:
+        page.goto(voila["url"] + "editor_from_path.ipynb", timeout=120_000)
+        page.locator(".falloff-viewport canvas").first.wait_for(timeout=120_000)
+        page.wait_for_timeout(1000)
+        assert "homer" in page.locator(".falloff-editor").first.inner_text()
+        assert "Error displaying widget" not in page.content()
     finally:
         page.close()
