@@ -1,4 +1,4 @@
-"""Notebooks in Voila: the quickstart renders (no 404 hang, its screenshot shows, the cow framed); an editor opened from a path leaves no "model not found" line.
+"""Notebooks in Voila: the quickstart renders, and an editor opened from a path leaves no widget error.
 
 Voila used to answer the quickstart's ``../docs/editor.png`` with a 404 and its page never finished
 loading. The notebook is served from a copy of notebooks/ alone (nothing beside it, as on a class
