@@ -46,11 +46,13 @@ def ring_regions(mesh, seed: int, falloff_vertices: int, focal_frac: float = 0.3
     return d, r, d < focal_frac * r, (d >= focal_frac * r) & (d < r)
 
 
-def edit_to_weights(mesh, seed: int, falloff_vertices: int, edits: int = 20):
-    """Median ms of Deformer.weights after a region edit (the falloff radius breathes by 1-2%)."""
+def edit_to_weights(mesh, seed: int, falloff_vertices: int, edits: int = 20, rings=None):
+    """Median ms of Deformer.weights after a region edit (the falloff radius breathes by 1-2%).
+
+    ``rings``: the output of :func:`ring_regions` to reuse (the same edits on another solver)."""
     from falloff.engine import Deformer, Warp
 
-    d, r, focal, falloff = ring_regions(mesh, seed, falloff_vertices)
+    d, r, focal, falloff = rings if rings is not None else ring_regions(mesh, seed, falloff_vertices)
     def_ = Deformer("edit", focal=focal, falloff=falloff, warp=Warp.cubic())
     def_.weights(mesh)
     ts = []
@@ -78,7 +80,16 @@ def section_edit(mesh, smoke: bool) -> str:
     heat.compute_distance(0)
     heat_pre = 1000 * (time.perf_counter() - t)
     heat_ms, _ = timed(lambda: (heat.compute_distance_multisource(fc_b), heat.compute_distance_multisource(fo_b)), 5)
+    # the surface front before issue 11 (bench/fmm_before.py), same mesh, same edits, same run
+    import fmm_before
+    from falloff.engine import Mesh
+
+    old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
+    old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
+    rings = ring_regions(mesh, seed, int(0.05 * mesh.n_vertices))
+    before, *_ = edit_to_weights(old, seed, 0, rings=rings)
     rows = [["falloff (fronts stop at the falloff region)", ours, 1.0],
+            ["falloff before issue 11 (fronts that mixed sources)", before, before / ours],
             ["potpourri3d heat, prefactored: both fields", heat_ms, heat_ms / ours]]
     try:
         fm = pp3d.MeshFastMarchingDistanceSolver(V, F)

@@ -13,6 +13,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import bench_accuracy  # noqa: E402
 import bench_distance  # noqa: E402
 import bench_update  # noqa: E402
 
@@ -25,6 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     flags = ["--smoke"] if args.smoke else []
     text = "## Distance fields\n\n" + bench_distance.main(flags)
     text += "\n## Weights updates\n\n" + bench_update.main(flags)
+    text += "\n## How true the surface metric is (issue 11)\n\n" + bench_accuracy.main(flags)
     nurbs = subprocess.run([sys.executable, str(HERE / "bench_nurbs.py"), *flags], capture_output=True, text=True)
     print(nurbs.stdout, nurbs.stderr, sep="\n")
     if nurbs.returncode:

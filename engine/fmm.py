@@ -1,34 +1,32 @@
 """Distance fronts over a triangle mesh: fast marching ("across surface") and Dijkstra ("along edges").
 
-The surface front carries, with every vertex's distance, *where it came from*: the nearest source
-feature (a source point, or a segment of a boundary polyline) as positions in that vertex's own
-unfolded fan, in polar coordinates (radius, angle) over the vertex's corner angles (the
-"signposts" of Sharp, Soliman and Crane 2019). A settled vertex ``v`` hands its feature to every
-neighbour ``u``: the fan of ``v`` is unfolded flat, the feature is placed in it, and ``u`` gets
-the exact distance to the feature in that unfolding, plus the feature re-expressed in its own
-fan. Each vertex keeps the nearest candidate. Three rules keep every answer a real path length:
+The surface front runs over an intrinsic Delaunay triangulation of the mesh (same surface, same
+vertices, badly shaped faces flipped away: :mod:`falloff.engine.intrinsic`) and carries, with
+every vertex's distance, where it came from: the nearest source feature (a point, or a segment
+of the boundary polyline), the vertex's radii to the feature's one or two points and, at flat
+fans, their angles in the vertex's fan. A settled vertex offers each neighbour, through each face:
 
-- the unfolded straight line must stay in the fan of ``v`` (its angle at ``v`` below pi on the
-  side it is measured) and leave ``u`` through a face of the edge ``uv``; else
-- ``v`` itself becomes a pseudo-source: ``d_v + |uv|`` (a shortest path bends only at vertices);
-- a segment whose nearest point to ``u`` is an end becomes that end, a point.
+- the edge update ``d_v + |uv|`` (a path may bend at a vertex);
+- at a source vertex, the distance to a polyline segment that is an edge of the face (exact start);
+- where both known corners carry the same feature, the feature placed in the face from their
+  two radii (the point-source unfolding), used only where the line crosses the face;
+- at a flat fan with an exact feature, the feature placed from that one corner by its angle:
+  exact on a plane, no causality condition, so obtuse faces and meeting fronts do no harm.
 
-On a flat mesh every unfolding is the plane itself, so the distance is the straight line to the
-nearest source feature, exactly, for any source set and any triangle shape (no causality
-condition: only one corner is needed, so obtuse triangles do no harm). A vertex that a later
-neighbour offers a shorter path is opened again (label correcting); a query that stops at its
-targets goes on one edge length past the farthest, so such late offers still arrive.
+Fronts from different features are never combined as if they were one, so no distance comes
+from a source that does not exist: the old front's distances below the straight line near
+painted boundaries are gone. docs/DISTANCES.md explains the choices and the measurements.
 
 The march stops as soon as every target vertex is settled or the front passes ``limit``, and it
 never enters the interior of its own source region: the cost of one query grows with the area
 it covers, not with the mesh. A :class:`Marcher` precomputes per-incidence edge lengths and fan
 angles once and keeps a pool of work arrays, reset after each query in O(touched); two queries
 (the focal and the falloff front) run in parallel threads, since the march releases the GIL.
-docs/DISTANCES.md explains the choice and the measurements.
 """
 
 from __future__ import annotations
 
+import ctypes
 import heapq
 import threading
 
@@ -55,7 +53,7 @@ def _fans(ptr, other, alpha, dead):
     m = other.shape[0]
     n = len(ptr) - 1
     th = np.zeros((m, 2))
-    wg = np.full(m, -1, dtype=np.int64)
+    wg = np.full(m, -1, dtype=np.int32)
     nxt = np.full(m, -1, dtype=np.int64)
     has_prev = np.zeros(m, dtype=np.bool_)
     wrap = np.zeros(m)
@@ -282,6 +280,7 @@ def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sourc
     stop = limit + hall if limit < _INF else _INF
     remaining = n_targets
     tmargin = 0.0
+    reopened = False
     while len(heap) > 0:
         d, v = heapq.heappop(heap)
         s = state[v]
@@ -294,16 +293,17 @@ def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sourc
             tmargin = max(tmargin, hmax[v])
             remaining -= 1
             if n_targets > 0 and remaining == 0:
-                # A neighbour up to one edge farther may still offer a target a shorter path.
-                stop = min(stop, d + tmargin)
+                # Where a vertex was ever queued again (exact features on flat fans), a neighbour
+                # up to one edge farther may still offer a target a shorter path: go on that far.
+                stop = min(stop, d + tmargin) if reopened else d
         on_line = d == 0.0
         sv = sid[v]
         fv = wv[v]
         for j in range(ptr[v], ptr[v + 1]):
             wj = wg[j]
             for k in range(2):
-                u = other[j, k]
-                w = other[j, 1 - k]
+                u = np.int64(other[j, k])
+                w = np.int64(other[j, 1 - k])
                 su = state[u]
                 if u == v or (su == 0 and code[u] == blocked) or (su != 0 and dist[u] == 0.0):
                     continue
@@ -432,6 +432,7 @@ def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sourc
                     if not bex or not best < dist[u] * (1.0 - 1e-12):
                         continue
                     state[u] = 3
+                    reopened = True
                 elif best < dist[u] * (1.0 - 1e-12):
                     touched, n_touched = _touch(touched, n_touched, state, u)
                 elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid < sid[u]))):
@@ -443,16 +444,20 @@ def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sourc
                 ex[u] = bex
                 sid[u] = bsid
                 ra[u] = np.sqrt((bax - l) ** 2 + bay * bay)
-                if not seg:
+                if seg:
+                    rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
+                else:
+                    rb[u] = ra[u]
                     bbx = bax
                     bby = bay
-                rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
-                if ju >= 0:
+                # The fan angles are read only at flat fans (one-corner placement) and for exact
+                # features (the side hint): spare the arctangents elsewhere.
+                if ju >= 0 and wg[ju] >= 0 and (bex or flat[wg[ju]]):
                     thuv = th[ju, 1 - k]
                     wv[u] = wg[ju]
                     angA = np.arctan2(bay, bax - l)
                     pa[u] = thuv + _wrap_pi(angA - _PI)
-                    pb[u] = pa[u] + _wrap_pi(np.arctan2(bby, bbx - l) - angA)
+                    pb[u] = pa[u] + _wrap_pi(np.arctan2(bby, bbx - l) - angA) if seg else pa[u]
                 else:
                     wv[u] = -1
                 heapq.heappush(heap, (best, u))
@@ -473,7 +478,7 @@ class _Workspace:
         self.pa = np.zeros(n)
         self.rb = np.zeros(n)
         self.pb = np.zeros(n)
-        self.wv = np.zeros(n, dtype=np.int64)
+        self.wv = np.zeros(n, dtype=np.int32)
         self.sid = np.zeros(n, dtype=np.int64)
         self.ex = np.zeros(n, dtype=np.bool_)
         self.state = np.zeros(n, dtype=np.int8)
@@ -540,7 +545,8 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
     inc[fid[~dead], corner[~dead]] = rows[~dead]
     peer = np.stack([inc[fid, (corner + 1) % 3], inc[fid, (corner + 2) % 3]], axis=1)
     peer[dead] = -1
-    other = np.ascontiguousarray(np.stack([o1, o2], axis=1))
+    # int32 vertex and incidence indices: half the memory of the largest per-incidence arrays
+    other = np.ascontiguousarray(np.stack([o1, o2], axis=1).astype(np.int32))
     th, wg, wrap, flat = _fans(ptr, other, alpha, dead)
     hmax = np.zeros(n)
     if len(owner):
@@ -548,10 +554,23 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
     return {
         "ptr": ptr, "other": other, "ln": np.ascontiguousarray(np.stack([a, b], axis=1)),
         "orig": np.ascontiguousarray(np.stack([O[fid, corner], O[fid, (corner + 2) % 3]], axis=1)),
-        "th": th, "wg": wg, "peer": np.ascontiguousarray(peer),
+        "th": th, "wg": wg, "peer": np.ascontiguousarray(peer.astype(np.int32)),
         "cs": np.ascontiguousarray(np.stack([np.cos(alpha), np.sin(alpha)], axis=1)), "wrap": wrap,
         "flat": flat, "hmax": hmax, "hall": float(hmax.max()) if len(hmax) else 0.0,
     }
+
+
+def _release_freed_memory() -> None:
+    """Hand the building's temporaries back to the system (glibc keeps freed mid-sized arrays).
+
+    The precompute makes a few dozen temporaries of one entry per face corner; glibc's malloc
+    raises its mmap threshold after the first frees, so later ones stay in the heap and the
+    process keeps ~0.8 KB per vertex it no longer uses (measured on ogre). Elsewhere a no-op.
+    """
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):
+        pass
 
 
 class Marcher:
@@ -580,8 +599,9 @@ class Marcher:
         else:
             L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
             original, self.flips = np.ones(F.shape, dtype=bool), 0
-        self.faces = F
         self._g = incidences(F, L, original, len(V))
+        del F, L, original
+        _release_freed_memory()
         self._ptr = self._g["ptr"]
         self._n = len(V)
         self._pool: list[_Workspace] = [_Workspace(self._n)]
