@@ -12,15 +12,24 @@ The patent keeps the model and its weights in a database; a ``.falloff`` file is
     blended(id = 0, n_rows, n_cols, weights BLOB)                          -- rig.weights()
 
 Arrays are raw little-endian blobs (float64 vertices and weights, int64 faces) with their shape in
-columns beside them, never pickle. Opening reads them with ``numpy.frombuffer`` after checking the
-blob's length against the declared shape, and installs the saved weights in the rig's cache when
-the deformer's fingerprint still matches, so nothing is recomputed.
+columns beside them, never pickle. The ``fingerprint`` column holds the deformer's fingerprint and
+the SHA-256 of its weights blob (``FP:SHA``).
 
-Saving is atomic: the database is written to a temporary file in the same folder, fsynced, and
-moved over the old file with ``os.replace``; a process killed mid-save leaves the previous file
-intact. Two processes saving the same file take turns on a lock file (``.NAME.lock`` beside it,
-``fcntl.flock``/``msvcrt.locking``); one that waits longer than ``lock_timeout`` gets a clear
-:class:`ProjectFileError`.
+A file is untrusted data. Opening it (``mode=ro&immutable=1``: no locks, and no ``-wal`` or
+``-journal`` beside it is ever read; ``trusted_schema=OFF``; ``SQLITE_LIMIT_LENGTH`` = the file's
+size) first compares the schema with the writer's, object by object (SQL text, whitespace
+normalized): a view, trigger, extra table, column or index, a generated column or a default
+expression is refused before any row is read. The values' lengths must add up to at most the
+file's size; each blob's length is checked against its declared shape before ``numpy.frombuffer``.
+Cached weights are installed only when their checksum holds and the fingerprint still matches.
+
+Saving is atomic (:func:`falloff.engine._files.atomic_write`): a fresh database without a journal
+in a temporary file in the target's folder, fsynced, moved over the old file with ``os.replace``
+(through a symlink, to its target; a read-only file needs ``overwrite=True``); SQLite's files
+beside the old one (``-wal``, ``-shm``, ``-journal``) are removed just before the move. A process
+killed mid-save leaves the previous file intact. Two processes saving the same file take turns on
+a lock file (``.NAME.lock`` beside it, ``fcntl.flock``/``msvcrt.locking``); one that waits longer
+than ``lock_timeout`` gets a clear :class:`ProjectFileError`.
 
 Every problem with a file (missing, truncated, not SQLite, not ours, a newer schema, hostile or
 inconsistent content) raises :class:`~falloff.engine.errors.ProjectFileError` saying what is wrong.

@@ -95,7 +95,10 @@ def grids(draw) -> Mesh:
 
 
 def subsets(n: int):
-    return st.lists(st.integers(0, n - 1), max_size=n)
+    # Repeats are fine (sorted, unique), but 3+ entries that are all 0 or 1 read as a mask given as
+    # numbers and are refused (issue 14, tests/test_hostile_faults.py); draw masks as bool instead.
+    indices = st.lists(st.integers(0, n - 1), max_size=n).filter(lambda xs: len(xs) < 3 or max(xs) > 1)
+    return indices | st.lists(st.booleans(), min_size=n, max_size=n).map(lambda m: np.array(m, dtype=bool))
 
 
 @st.composite
