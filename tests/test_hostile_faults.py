@@ -369,6 +369,10 @@ def test_renaming_a_deformer_directly_keeps_names_unique(tmp_path):
     assert rig.names == ["a", "c"]
     rig.save(tmp_path / "r.falloff")
     assert Rig.open(tmp_path / "r.falloff").names == ["a", "c"]
+    object.__setattr__(rig["c"], "name", "a")  # past every check: the save still refuses, clearly
+    with pytest.raises(ProjectFileError, match="two deformers share a name"):
+        rig.save(tmp_path / "r.falloff")
+    object.__setattr__(rig["a"], "name", "c")  # rig["a"] is the first of the two: back to distinct names
     removed = rig.remove("a")
     removed.name = "c"  # outside the rig it may take any name
     other = Rig(rig.mesh, [Deformer("c")])

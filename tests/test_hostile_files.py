@@ -160,7 +160,7 @@ def test_a_viewers_pending_wal_never_mixes_into_a_save(tmp_path):
     viewer = C.viewer_wal(p)
     try:
         _other_rig().save(p)
-        assert not os.path.exists(f"{p}-wal")
+        assert not os.path.exists(f"{p}-wal") and not os.path.exists(f"{p}-shm")
         back = Rig.open(p)
         assert (back.mesh.name, back.blend, back.names) == ("ours", "anchor", ["a-new", "b"])
         assert _plain_sqlite_view(p) == ("ours", "anchor", ["a-new", "b"], "ok")
@@ -608,3 +608,61 @@ def test_a_file_name_that_is_not_utf8(tmp_path):
     rig.save(tmp_path / "p.falloff")
     assert Rig.open(tmp_path / "p.falloff").mesh.name == m.name
     rig.export_maya(os.fsdecode(os.fsencode(str(tmp_path)) + b"/\xffw.xml"))  # a path XML cannot hold verbatim
+
+
+def test_devices_and_sockets_fail_fast(tmp_path):
+    """Item 4: a character device (through a link with a mesh's name) and a socket file."""
+    import socket
+
+    os.symlink("/dev/zero", tmp_path / "z.obj")
+    os.symlink("/dev/zero", tmp_path / "z.falloff")
+    os.symlink("/dev/zero", tmp_path / "z.npz")
+    s = socket.socket(socket.AF_UNIX)
+    s.bind(str(tmp_path / "s.falloff"))
+    try:
+        with deadline():
+            with pytest.raises(MeshFileError, match="character device"):
+                Mesh.load(tmp_path / "z.obj")
+            with pytest.raises(ProjectFileError, match="character device"):
+                Rig.open(tmp_path / "z.falloff")
+            with pytest.raises(ProjectFileError, match="character device"):
+                export.read_npz(tmp_path / "z.npz")
+            with pytest.raises(ProjectFileError):
+                Rig.open(tmp_path / "s.falloff")
+            with pytest.raises(ProjectFileError, match="socket"):
+                C.base_rig().save(tmp_path / "s.falloff")
+    finally:
+        s.close()
+
+
+def test_values_adding_up_to_more_than_the_file_are_refused(tmp_path):
+    """Item 1: the cell budget (lengths from record headers) against the file's size."""
+    from falloff.engine import store
+
+    p = C.base_project(tmp_path)
+    size = store._check_header(str(p))
+    con = store._connect_ro(str(p), size)
+    try:
+        store._check_cells(con, str(p), size)  # a sound file fits in itself
+        with pytest.raises(ProjectFileError, match="values add up to"):
+            store._check_cells(con, str(p), 1000)  # as if its cells shared pages
+    finally:
+        con.close()
+
+
+def test_cached_weights_without_a_checksum_are_recomputed_once(tmp_path):
+    """Item 22: a file saved before the checksum existed (fingerprint only) is recomputed, then sealed."""
+    rig = C.base_rig()
+    p = tmp_path / "old.falloff"
+    rig.save(p)
+    con = sqlite3.connect(p)
+    con.execute("UPDATE deformers SET fingerprint = substr(fingerprint, 1, instr(fingerprint, ':') - 1)")
+    con.commit()
+    con.close()
+    back = Rig.open(p)
+    np.testing.assert_array_equal(back.raw_weights(), rig.raw_weights())
+    assert back.stats["computed"] == 2
+    back.save(p)
+    again = Rig.open(p)
+    again.raw_weights()
+    assert again.stats["computed"] == 0
