@@ -2,7 +2,7 @@
 on the control points of NURBS surfaces and spline curves.
 
 The engine is plain numpy/scipy/trimesh (+ numba for the surface metric's front, open3d for mesh
-checks and ray casting, imported lazily). It never imports Jupyter.
+checks and ray casting, imported on first use). It never imports Jupyter.
 
 >>> from falloff.engine import Mesh, Deformer, Warp
 >>> mesh = Mesh.example("spot")
@@ -33,6 +33,7 @@ from .errors import (
 from .mesh import Mesh
 from .nurbs import NurbsSurface, SplineCurve
 from .regions import Regions, resolve_regions
+from .rig import Rig
 from .warp import Warp
 
 __all__ = [
@@ -64,11 +65,3 @@ __all__ = [
     "resolve_regions",
 ]
 
-
-def __getattr__(name: str):
-    # The Rig pulls in controls, storage and exports: load it on first use to keep import fast.
-    if name == "Rig":
-        from .rig import Rig
-
-        return Rig
-    raise AttributeError(f"module 'falloff.engine' has no attribute {name!r}")

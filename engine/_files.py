@@ -27,6 +27,7 @@ import re
 import secrets
 import stat
 from collections.abc import Callable, Iterator
+from importlib import metadata
 from typing import BinaryIO
 
 from .errors import FalloffError, clip
@@ -36,12 +37,29 @@ __all__ = [
     "file_kind",
     "file_mode",
     "glob_files",
+    "package_version",
     "open_regular",
     "read_regular",
     "remove_sidecars",
     "temp_files",
     "write_target",
 ]
+
+
+
+@functools.cache
+def package_version() -> str:
+    """The installed falloff version (written into project files and bake keys), or "unknown".
+
+    Returns
+    -------
+    str
+    """
+    try:
+        return metadata.version("falloff")
+    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "unknown"
+
 
 # ``.NAME.RANDOM.tmp``: RANDOM has no dot, so NAME is everything before it, and a temporary of
 # ``x.falloff.v2.falloff`` never counts as one of ``x.falloff``.

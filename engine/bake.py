@@ -44,10 +44,12 @@ Where it runs
 from __future__ import annotations
 
 import contextlib
-import functools
+import dataclasses
 import glob
 import hashlib
+import io
 import json
+import multiprocessing
 import os
 import socket
 import ssl
@@ -55,18 +57,25 @@ import struct
 import sys
 import time
 import unicodedata
+import uuid
+import warnings
 from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import as_completed as futures_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
-from typing import TYPE_CHECKING, Any, TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
-from ._files import atomic_write, glob_files, open_regular, read_regular, temp_files
+from ._files import atomic_write, glob_files, open_regular, package_version, read_regular, temp_files
+from .deformer import Deformer
 from .errors import MAX_MESSAGE, ExportError, FalloffError, MeshFileError, clip, qclip
-
-if TYPE_CHECKING:
-    from .rig import Rig
+from .mesh import Mesh
+from .record import DeformerRecord, RigRecord
+from .rig import Rig
+from .transfer import transfer_rig
 
 __all__ = [
     "BAKE_VERSION",
@@ -321,16 +330,6 @@ def _file_digest(path: str) -> str:
     return h.hexdigest()
 
 
-@functools.cache
-def _version() -> str:
-    from importlib import metadata
-
-    try:
-        return metadata.version("falloff")
-    except metadata.PackageNotFoundError:  # pragma: no cover - running from a bare checkout
-        return "unknown"
-
-
 def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = None) -> str:
     """The content hash that decides whether an item must be baked again.
 
@@ -340,7 +339,7 @@ def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = No
     may compute other weights, so its first bake redoes everything).
     """
     h = hashlib.sha256()
-    h.update(f"falloff-bake-{BAKE_VERSION}|{_version()}|{rig.blend}|".encode())
+    h.update(f"falloff-bake-{BAKE_VERSION}|{package_version()}|{rig.blend}|".encode())
     if rig.is_parametric:  # degree, knots and rational weights change the surface metric too
         h.update(json.dumps(rig.model.to_dict(), sort_keys=True).encode())
     else:
@@ -455,8 +454,6 @@ def _write_outputs(item: BakeItem, rig: Rig, stages: dict[str, float] | None = N
 
 def _open(item: BakeItem) -> tuple[Rig, str]:
     """The saved rig and the item's content key (cheap: no transfer, no weights)."""
-    from .rig import Rig
-
     saved = Rig.open(item.project)
     digest = _file_digest(item.target_mesh) if item.target_mesh is not None else None
     return saved, content_key(saved, item.formats, digest)
@@ -465,10 +462,6 @@ def _open(item: BakeItem) -> tuple[Rig, str]:
 def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
     """The rig to bake: on the target mesh when there is one, and fresh (nothing seeded from the
     file), so that every weight is recomputed from the regions."""
-    import warnings
-
-    from .rig import Rig
-
     source = saved
     if item.target_mesh is not None and saved.is_parametric:
         raise FalloffError(
@@ -476,9 +469,6 @@ def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
             "a target mesh applies to mesh projects only: bake it without --target-mesh"
         )
     if item.target_mesh is not None:
-        from .mesh import Mesh
-        from .transfer import transfer_rig
-
         t = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a dense scan's few zero-area faces are fine here
@@ -487,11 +477,9 @@ def _prepare(item: BakeItem, saved: Rig, stages: dict[str, float]) -> Rig:
         t = time.perf_counter()
         source = transfer_rig(saved, dense)
         stages["transfer"] = _since(t)
-    rig = Rig(source.model, blend=source.blend)
-    for j, d in enumerate(source.deformers):
-        rig.add(d.copy(), color=source.colors[j], hidden=source.hidden[j], locked=source.locked[j])
-    rig.clear_history()
-    return rig
+    record = source.to_record(weights=False)
+    fresh = tuple(dataclasses.replace(r, deformer=r.deformer.copy()) for r in record.deformers)
+    return Rig.from_record(dataclasses.replace(record, deformers=fresh))
 
 
 def _failed(item: BakeItem, exc: BaseException, t0: float) -> BakeResult:
@@ -575,8 +563,6 @@ def bake_item(
 
 def _stage(item: BakeItem, rig: Rig, key: str) -> str:
     """Write the prepared rig as plain arrays + JSON (no pickle) for the per-deformer tasks."""
-    import io
-
     folder = os.path.join(item.out_dir, STAGING)
     os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, f"{item.name}-{key[:16]}.npz")
@@ -595,17 +581,11 @@ def _stage(item: BakeItem, rig: Rig, key: str) -> str:
 
 
 def _load_stage(path: str) -> Rig:
-    from .deformer import Deformer
-    from .mesh import Mesh
-    from .rig import Rig
-
     with np.load(path, allow_pickle=False) as z:
         vertices, faces, spec = z["vertices"], z["faces"], json.loads(str(z["spec"]))
-    rig = Rig(Mesh(vertices, faces, name=spec["mesh_name"]), blend=spec["blend"])
-    for d, c, h, lk in zip(spec["deformers"], spec["colors"], spec["hidden"], spec["locked"], strict=True):
-        rig.add(Deformer.from_dict(d), color=c, hidden=h, locked=lk)
-    rig.clear_history()
-    return rig
+    rows = zip(spec["deformers"], spec["colors"], spec["hidden"], spec["locked"], strict=True)
+    deformers = tuple(DeformerRecord(Deformer.from_dict(d), c, h, lk) for d, c, h, lk in rows)
+    return Rig.from_record(RigRecord(Mesh(vertices, faces, name=spec["mesh_name"]), spec["blend"], deformers))
 
 
 def weigh_deformers(staging: str, indices: Sequence[int]) -> np.ndarray:
@@ -891,10 +871,6 @@ def _run_processes(
     the item that was running when the worker died is known: it alone is reported failed, and
     the others go on.
     """
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from concurrent.futures.process import BrokenProcessPool
-
     n = max(1, min(workers or os.cpu_count() or 1, len(items)))
     ctx = _mp_context(multiprocessing)
     todo = list(range(len(items)))
@@ -905,7 +881,7 @@ def _run_processes(
         pool = ProcessPoolExecutor(max_workers=1 if alone else min(n, len(todo)), mp_context=ctx)
         try:
             futures = {pool.submit(bake_item, items[i].to_dict(), on_start): i for i in todo}
-            for fut in as_completed(futures):
+            for fut in futures_completed(futures):
                 i = futures[fut]
                 try:
                     record(i, BakeResult.from_dict(fut.result()))
@@ -925,8 +901,6 @@ def _run_processes(
                 died = FalloffError("the worker process died while baking this item (a crash, or out of memory)")
                 record(culprit, _failed(items[culprit], died, time.perf_counter()))
         todo = broken
-
-
 
 
 def check_scheduler_address(address: Any) -> str:
@@ -1048,8 +1022,6 @@ def _run_dask(
     timeout: float = CONNECT_TIMEOUT,
 ) -> None:
     """One task per item on a Dask distributed scheduler; large meshes fan out per deformer."""
-    import uuid
-
     try:
         from distributed import Client, as_completed
     except ImportError:

@@ -20,6 +20,9 @@ import os
 import sys
 from collections.abc import Sequence
 
+from .bake import DEFAULT_SPLIT_VERTICES, FORMATS, bake, check_scheduler_address, expand_projects, summary_table
+from .demo import main as demo
+from .errors import FalloffError, clip
 from .warmup import warm
 
 __all__ = ["build_parser", "main"]
@@ -36,9 +39,6 @@ def _positive(s: str) -> int:
 
 
 def _scheduler(s: str) -> str:
-    from .bake import check_scheduler_address
-    from .errors import FalloffError
-
     try:
         return check_scheduler_address(s)
     except FalloffError as exc:
@@ -57,8 +57,6 @@ def _seconds(s: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``falloff`` command."""
-    from .bake import DEFAULT_SPLIT_VERTICES, FORMATS
-
     p = argparse.ArgumentParser(prog="falloff", description="Focal/falloff deformation weights.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     b = sub.add_parser(
@@ -135,8 +133,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _app(args: argparse.Namespace) -> int:
-    from .errors import FalloffError
-
     try:  # the widget and Voila are optional: the engine never imports Jupyter
         from falloff.widget.serve import serve
     except ImportError as exc:
@@ -150,9 +146,6 @@ def _app(args: argparse.Namespace) -> int:
 
 
 def _bake(args: argparse.Namespace) -> int:
-    from .bake import bake, check_scheduler_address, expand_projects, summary_table
-    from .errors import FalloffError, clip
-
     scheduler = None if args.local else (args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") or None)
     if scheduler and not args.scheduler:
         try:
@@ -196,8 +189,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "app":
         return _app(args)
     if args.command == "demo":
-        from .demo import main as demo
-
         demo()
         return 0
     return _bake(args)

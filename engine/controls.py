@@ -18,11 +18,13 @@ No pickle: a control is saved as its ``to_dict()``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from .errors import ControlError
 
@@ -585,10 +587,6 @@ def _closest_with_tree(p: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.n
     ``|p - c| - r`` away, so only centroids within ``u + max r`` can hold the closest point. Those
     candidates are evaluated exactly, like the brute force (same formulas, same tie-breaking).
     """
-    import itertools
-
-    from scipy.spatial import cKDTree
-
     centers = tri.mean(axis=1)
     radius = float(np.sqrt(_sqdist(tri - centers[:, None, :])).max())
     tree = cKDTree(centers)

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._checks import vertex_indices
+from .controls import control_from_dict
 from .cvnet import points_of
 from .distance import check_metric, distances_at_pair
 from .errors import ControlError, RegionError, WarpError, qclip
@@ -499,8 +500,6 @@ class Deformer:
             raise RegionError("a saved deformer must be a dict with a 'name' string")
         control = None
         if d.get("control") is not None:
-            from .controls import control_from_dict
-
             control = control_from_dict(d["control"])
         return cls(
             d["name"],

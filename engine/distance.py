@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ._checks import as_indices
 from .cvnet import points_of
 from .errors import MetricError, RegionError
 
@@ -64,8 +65,6 @@ def check_metric(metric: Any, mesh: Mesh | None = None) -> str:
 
 def as_source_indices(mesh: Mesh, sources: Any) -> np.ndarray:
     """Sorted unique int64 vertex indices from indices or a bool mask (validated)."""
-    from .regions import as_indices
-
     return as_indices(sources, mesh.n_vertices, "sources")
 
 

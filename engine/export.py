@@ -16,15 +16,18 @@ from __future__ import annotations
 
 import base64
 import binascii
+import io
 import json
 import os
 import re
 import zipfile
+import zlib
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+import pygltflib as g
 from defusedxml import DefusedXmlException
 from defusedxml.ElementTree import ParseError, fromstring
 
@@ -139,8 +142,6 @@ def write_npz(path: str | os.PathLike[str], weights: Any, names: Sequence[str], 
 
     Arrays: ``weights``, ``names``, ``format`` ("falloff-weights"), ``version``, ``blend``.
     """
-    import io
-
     w, nm = _check_matrix(weights, names)
     buf = io.BytesIO()
     np.savez_compressed(
@@ -199,10 +200,6 @@ def read_npz(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> 
     The arrays' headers are checked against the member sizes and ``n_vertices`` before anything
     is decompressed, so a small file declaring a huge array allocates nothing.
     """
-    import io
-    import zipfile
-    import zlib
-
     p = os.fspath(path)
     data = _read_bytes(p, "weights")
     try:
@@ -544,8 +541,6 @@ def write_gltf(
     max_influences : int
         Influences per vertex (4: JOINTS_0 / WEIGHTS_0 only).
     """
-    import pygltflib as g
-
     p = os.fspath(path)
     ext = os.path.splitext(p)[1].lower()
     if ext not in (".glb", ".gltf"):
@@ -706,8 +701,6 @@ def read_gltf_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndar
     index, offset and count in the file is checked against what the file holds, so a hostile
     file gives :class:`ExportError` (or :class:`ProjectFileError` when unreadable), nothing else.
     """
-    import pygltflib as g
-
     p = os.fspath(path)
     check_regular(p, "glTF file", ProjectFileError)
     if os.path.getsize(p) > _MAX_READ:

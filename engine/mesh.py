@@ -17,20 +17,19 @@ import warnings
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 from urllib.parse import unquote
 
 import numpy as np
 import scipy.sparse as sp
+import trimesh
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._files import check_regular, read_regular
 from .errors import EmptyMeshError, MeshError, MeshFileError, clip
+from .fmm import EdgeMarcher, Marcher
 from .meshfile import check_mesh_bytes
-
-if TYPE_CHECKING:
-    import trimesh
 
 #: Meshes shipped inside the package (``Mesh.example(name)``).
 EXAMPLES = ("spot",)
@@ -188,8 +187,6 @@ class Mesh:
         MeshFileError
             If the file is missing, of an unknown format, or holds no triangle geometry.
         """
-        import trimesh
-
         p = Path(path)
         if not os.path.lexists(p) or os.path.isdir(p):
             what = " (it is a folder)" if os.path.isdir(p) else ""
@@ -273,8 +270,6 @@ class Mesh:
 
     def to_trimesh(self) -> trimesh.Trimesh:
         """A :class:`trimesh.Trimesh` with the same vertices and faces, unprocessed."""
-        import trimesh
-
         return trimesh.Trimesh(self._vertices.copy(), self._faces.copy(), process=False)
 
     def to_open3d(self) -> Any:
@@ -494,15 +489,11 @@ class Mesh:
     @cached_property
     def marcher(self):
         """The surface metric's reusable front solver (:class:`falloff.engine.fmm.Marcher`)."""
-        from .fmm import Marcher
-
         return Marcher(self._vertices, self._faces, self.vertex_faces)
 
     @cached_property
     def edge_marcher(self):
         """The "along edges" metric's reusable Dijkstra front (:class:`falloff.engine.fmm.EdgeMarcher`)."""
-        from .fmm import EdgeMarcher
-
         return EdgeMarcher(self.graph)
 
     def check(self) -> dict[str, int]:

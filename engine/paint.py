@@ -25,6 +25,7 @@ from . import controls as C
 from . import selection as S
 from .distance import distance_field
 from .errors import RegionError
+from .mesh import import_open3d
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -436,8 +437,6 @@ def ray_hits(mesh: Mesh, origin: Any, direction: Any, max_hits: int = 64) -> np.
 
 
 def _ray_crossings(mesh: Mesh, origin: Any, direction: Any, max_hits: int) -> tuple[np.ndarray, np.ndarray]:
-    from .mesh import import_open3d
-
     o3d = import_open3d()
     o = np.asarray(origin, dtype=np.float64).reshape(3)
     d = np.asarray(direction, dtype=np.float64).reshape(3)

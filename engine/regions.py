@@ -28,6 +28,7 @@ import numpy as np
 
 from ._checks import as_indices, as_mask
 from .cvnet import points_of
+from .distance import distance_field
 from .errors import RegionError
 
 if TYPE_CHECKING:
@@ -123,8 +124,6 @@ def resolve_regions(
     -------
     Regions
     """
-    from .distance import distance_field
-
     mesh = points_of(mesh)  # a parametric model: regions are sets of control points
     n = mesh.n_vertices
     fc_idx = as_indices(focal, n, "focal")

@@ -34,19 +34,24 @@ from typing import Any
 
 import numpy as np
 
+from . import export
 from .blend import BLEND_MODES, BlendError
 from .blend import blend as blend_weights
 from .controls import Control, control_from_dict
 from .cvnet import points_of
 from .deformer import Deformer
-from .errors import RegionError, RigError, UnknownDeformerError, qclip
+from .errors import FalloffError, ProjectFileError, RegionError, RigError, UnknownDeformerError, qclip
+from .export import write_gltf
 from .html import write_html
 from .mesh import Mesh
 from .model import Model, coerce_model, is_parametric
 from .palette import PALETTE, default_color, hex_to_rgb, parse_color
+from .project import read_record, write_record
+from .record import DeformerRecord, RigRecord
 from .regions import as_indices
 from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
+from .usd import write_usda
 from .warp import Warp
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
@@ -1016,18 +1021,96 @@ class Rig:
         return out
 
     # ------------------------------------------------------------------ files
-    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
-        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.store`)."""
-        from .store import save_rig
+    def to_record(self, *, weights: bool = True) -> RigRecord:
+        """This rig as plain data (what the project file and bake staging write).
 
-        save_rig(self, path, overwrite=overwrite)
+        Parameters
+        ----------
+        weights : bool
+            Include each deformer's raw weights, (n_points,) with its fingerprint, and the
+            blended (n_points, n_deformers) matrix. Without them nothing is computed.
+
+        Returns
+        -------
+        RigRecord
+            The deformers are this rig's own objects (not copies): write the record, or copy them
+            before giving them to another rig.
+        """
+        raw = self.raw_weights() if weights else None
+        records = tuple(
+            DeformerRecord(
+                e.deformer,
+                e.color,
+                e.hidden,
+                e.locked,
+                None if raw is None else raw[:, j],
+                None if raw is None else e.deformer.fingerprint(),
+            )
+            for j, e in enumerate(self._entries)
+        )
+        blended = None if raw is None else blend_weights(raw, self._blend, locked=np.array(self.locked, dtype=bool))
+        return RigRecord(self.model, self._blend, records, blended)
+
+    @classmethod
+    def from_record(cls, record: RigRecord, *, source: str | None = None) -> Rig:
+        """The one way to build a rig from stored parts (project files, bake, transfer).
+
+        The deformers are added in one step with no undo history; weights that come with a
+        fingerprint still equal to the deformer's, finite and within [0, 1], seed the cache so
+        nothing is recomputed.
+
+        Parameters
+        ----------
+        record : RigRecord
+        source : str, optional
+            The file the record came from: a deformer that cannot be added (say, a duplicate
+            name) then raises :class:`ProjectFileError` naming it.
+
+        Returns
+        -------
+        Rig
+        """
+        rig = cls(record.model, blend=record.blend)
+        with rig._paused_history(), rig.transaction("open"):  # one step, not one capture of all per add
+            for r in record.deformers:
+                try:
+                    rig.add(r.deformer, color=r.color, hidden=r.hidden, locked=r.locked)
+                except FalloffError as exc:
+                    if source is None:
+                        raise
+                    raise ProjectFileError(
+                        f"{source}: deformer {qclip(r.deformer.name, 80)} cannot be added ({exc})"
+                    ) from None
+        n = rig.mesh.n_vertices
+        for r in record.deformers:
+            w = r.weights
+            if w is None or r.fingerprint is None or np.shape(w) != (n,) or r.deformer.fingerprint() != r.fingerprint:
+                continue
+            if np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1:
+                rig.cache_weights(r.deformer, w, r.fingerprint)
+        rig.clear_history()
+        return rig
+
+    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
+        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.project`).
+
+        Raises
+        ------
+        ProjectFileError
+            See :func:`falloff.engine.project.write_record`.
+        """
+        write_record(self.to_record(), path, overwrite=overwrite)
 
     @classmethod
     def open(cls, path: str | os.PathLike[str]) -> Rig:
-        """Open a project file written by :meth:`save`."""
-        from .store import open_rig
+        """Open a project file written by :meth:`save` (any schema up to ``SCHEMA_VERSION``).
 
-        return open_rig(path)
+        Raises
+        ------
+        ProjectFileError
+            See :func:`falloff.engine.project.read_record`.
+        """
+        return cls.from_record(read_record(path), source=os.fspath(path))
 
     def skin_mesh(self, resolution: int = 8) -> tuple[Mesh, np.ndarray]:
         """The triangle mesh and per-vertex blended weights that skinned exports (glTF, USD) write.
@@ -1057,8 +1140,6 @@ class Rig:
         (:meth:`skin_mesh`); the per-CV weights themselves go to npz, JSON or Maya.
         See :func:`falloff.engine.export.write_gltf`.
         """
-        from .export import write_gltf
-
         mesh, W = self.skin_mesh()
         write_gltf(
             path,
@@ -1110,8 +1191,6 @@ class Rig:
         ``format`` ("npz", "json", "maya") overrides the file extension. Maya options:
         ``shape`` (shape node name), ``deformer`` (skinCluster name).
         """
-        from . import export
-
         fmt = export.weights_format(path, format)
         w = self.weights()
         if fmt == "npz":
@@ -1123,22 +1202,20 @@ class Rig:
             export.write_maya(path, w, self.names, vertices=self.mesh.vertices, **kwargs)
 
     def export_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write the blended weights as .npz (see :func:`falloff.engine.export.write_npz`)."""
+        """Deprecated alias of ``export_weights(path, "npz")``, kept so older scripts run."""
         self.export_weights(path, "npz")
 
     def export_json(self, path: str | os.PathLike[str]) -> None:
-        """Write the blended weights as JSON (see :func:`falloff.engine.export.write_json`)."""
+        """Deprecated alias of ``export_weights(path, "json")``, kept so older scripts run."""
         self.export_weights(path, "json")
 
     def export_maya(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
-        """Write Maya deformerWeights XML (see :func:`falloff.engine.export.write_maya`)."""
+        """Deprecated alias of ``export_weights(path, "maya", **kwargs)``, kept so older scripts run."""
         self.export_weights(path, "maya", **kwargs)
 
     def export_usd(self, path: str | os.PathLike[str]) -> None:
         """Write a UsdSkel ``.usda``: the mesh, one joint per deformer, jointIndices/jointWeights
         primvars (see :func:`falloff.engine.usd.write_usda`; no USD library needed to write it)."""
-        from .usd import write_usda
-
         write_usda(path, self)
 
     def import_weights(
@@ -1150,8 +1227,6 @@ class Rig:
         (as overrides). Columns naming no deformer raise :class:`RigError` unless ``create=True``,
         which adds a deformer for each. Returns the names that were set.
         """
-        from . import export
-
         w, names = export.read_weights(path, format, n_vertices=self.mesh.n_vertices)
         missing = [nm for nm in names if nm not in self.names]
         if missing and not create:

@@ -18,7 +18,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._checks import as_mask
+from .distance import distance_field
 from .errors import RegionError
+from .mesh import import_open3d
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -92,8 +94,6 @@ def brush(
     -------
     (n,) bool
     """
-    from .distance import distance_field
-
     p = np.asarray(point, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(p)):
         raise RegionError("the brush point must be finite; pick a point on the mesh")
@@ -227,8 +227,6 @@ def visible(mesh: Mesh, vp: Any, candidates: Any = None, *, tolerance: float = 1
     tolerance : float
         Relative depth slack (fraction of the mesh's bounding-box diagonal).
     """
-    from .mesh import import_open3d
-
     o3d = import_open3d()  # lazy: ~1 s import
 
     cand = np.ones(mesh.n_vertices, dtype=bool) if candidates is None else _mask(mesh, candidates)
@@ -282,8 +280,6 @@ def pick(mesh: Mesh, vp: Any, ndc: Any) -> tuple[int, np.ndarray] | None:
     Casts the ray through ``ndc`` (x, y in [-1, 1]) of the camera with view-projection ``vp``
     against the mesh (open3d ``RaycastingScene``, built once per mesh).
     """
-    from .mesh import import_open3d
-
     o3d = import_open3d()  # lazy: ~1 s import
 
     m = np.asarray(vp, dtype=np.float64).reshape(4, 4)

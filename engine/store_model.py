@@ -26,11 +26,11 @@ MODEL_TABLE = "CREATE TABLE model (id INTEGER PRIMARY KEY CHECK (id = 0), spec T
 _MAX_MODEL_SPEC = 1 << 28  # bytes of the model's JSON
 
 
-def model_spec(rig: Any) -> str | None:
-    """The JSON of the rig's parametric model, or None for a mesh rig."""
-    if not is_parametric(rig.model):
+def model_spec(model: Any) -> str | None:
+    """The JSON of a parametric model (``NurbsSurface`` / ``SplineCurve``), or None for a mesh."""
+    if not is_parametric(model):
         return None
-    return json.dumps(rig.model.to_dict(), allow_nan=False, separators=(",", ":"))
+    return json.dumps(model.to_dict(), allow_nan=False, separators=(",", ":"))
 
 
 def write_model(con: sqlite3.Connection, spec: str) -> None:

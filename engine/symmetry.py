@@ -19,10 +19,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
+from .deformer import Deformer
 from .errors import ControlError, SymmetryError
 
 if TYPE_CHECKING:
-    from .deformer import Deformer
     from .mesh import Mesh
 
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -247,8 +247,6 @@ def mirror_deformer(deformer: Deformer, mirror: Mirror, name: str) -> Deformer:
     Raises :class:`SymmetryError` when more than ``1 - SYMMETRIC_SHARE`` of a region's vertices
     have no mirror partner.
     """
-    from .deformer import Deformer
-
     d = deformer
     out = Deformer(
         name,

@@ -20,17 +20,17 @@ the proxy, so precision follows the mesh's size, not its distance from the origi
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from .deformer import Deformer
 from .errors import FalloffError, MeshError
 from .mesh import Mesh, import_open3d
-
-if TYPE_CHECKING:
-    from .rig import Rig
+from .record import RigRecord
+from .rig import Rig
 
 __all__ = ["THRESHOLD", "Correspondence", "closest_points", "transfer_regions", "transfer_rig"]
 
@@ -219,13 +219,10 @@ def transfer_rig(
 
     Colours, hidden and locked flags and the blend mode are kept; ``rig`` is left unchanged.
     """
-    from .rig import Rig
-
     dense = _as_mesh(dense_mesh, "dense mesh")
     corr = closest_points(rig.mesh, dense.vertices, tolerance=tolerance)
-    out = Rig(dense, blend=rig.blend)
-    for j, d in enumerate(rig.deformers):
-        d.check(rig.mesh)
-        out.add(_transfer(d, corr, threshold), color=rig.colors[j], hidden=rig.hidden[j], locked=rig.locked[j])
-    out.clear_history()
-    return out
+    record = rig.to_record(weights=False)
+    for r in record.deformers:
+        r.deformer.check(rig.mesh)
+    moved = tuple(dataclasses.replace(r, deformer=_transfer(r.deformer, corr, threshold)) for r in record.deformers)
+    return Rig.from_record(RigRecord(dense, record.blend, moved))

@@ -17,6 +17,7 @@ import numpy as np
 
 from ._files import atomic_write
 from .errors import ExportError
+from .export import ROOT_JOINT, skin_influences
 
 if TYPE_CHECKING:
     from .rig import Rig
@@ -51,8 +52,6 @@ def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
     joint 0, :func:`falloff.engine.export.skin_influences`); joints sit at the deformers'
     pivots. Written as text (no ``pxr`` needed), atomically.
     """
-    from .export import ROOT_JOINT, skin_influences
-
     mesh, w = rig.skin_mesh()  # a parametric model: its tessellation, CV weights interpolated
     joints, top = skin_influences(w, 4)
     used: set[str] = set()

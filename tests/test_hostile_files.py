@@ -118,7 +118,7 @@ def test_schema_bombs_allocate_nothing(tmp_path):
 
 def test_a_value_can_never_be_longer_than_the_file(tmp_path):
     """Item 1: SQLITE_LIMIT_LENGTH is the file's size, so no value read can make a bigger one."""
-    from falloff.engine.store import _check_header, _connect_ro
+    from falloff.engine.project import _check_header, _connect_ro
 
     p = C.base_project(tmp_path)
     con = _connect_ro(str(p), _check_header(str(p)))

@@ -215,7 +215,7 @@ def test_two_writers_and_a_reader_on_one_file(tmp_path):
 LOCK_HOLDER = """
 import sys, time
 from falloff.engine import store
-with store._file_lock(sys.argv[1], 5.0):
+with store.file_lock(sys.argv[1], 5.0):
     print("locked", flush=True)
     time.sleep(float(sys.argv[2]))
 """

@@ -317,7 +317,7 @@ def test_a_save_waiting_too_long_for_the_lock_gets_a_clear_error(tmp_path):
     rig = build_rig()
     rig.save(path)
     before = path.read_bytes()
-    with store._file_lock(str(path), 1.0):  # another writer holds the lock
+    with store.file_lock(str(path), 1.0):  # another writer holds the lock
         t0 = time.monotonic()
         with pytest.raises(ProjectFileError, match="another process"):
             store.save_rig(rig, path, lock_timeout=0.3)

@@ -11,6 +11,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 import ipywidgets as W
+from IPython import get_ipython
+from IPython.display import HTML, display
 
 if TYPE_CHECKING:
     from .editor import WeightEditor
@@ -77,9 +79,6 @@ class OpeningBar:
     def __init__(self, label: str) -> None:
         self.bar = None
         try:
-            from IPython import get_ipython
-            from IPython.display import display
-
             if get_ipython() is not None and hasattr(get_ipython(), "kernel"):
                 self.bar = W.FloatProgress(
                     value=0.1, min=0.0, max=1.0, description=label, bar_style="info",
@@ -97,8 +96,6 @@ class OpeningBar:
         if self.bar is not None:
             # Blank the output first: Voila draws outputs after the cell ran, and a closed widget left
             # in them shows as "Error displaying widget: model not found".
-            from IPython.display import HTML
-
             self.handle.update(HTML(""))
             self.bar.close()
 
