@@ -34,7 +34,7 @@ from .errors import RegionError
 if TYPE_CHECKING:
     from .mesh import Mesh
 
-__all__ = ["Regions", "as_indices", "as_mask", "resolve_regions"]
+__all__ = ["Regions", "as_indices", "as_mask", "boundary_mask", "resolve_regions"]
 
 # Vertices within this fraction of the mesh size of the farthest distance count as "farthest".
 _TIE = 1e-9
@@ -82,8 +82,18 @@ def _boundary_of(mesh: Mesh, idx: np.ndarray, other: np.ndarray) -> np.ndarray:
     return np.unique(rows[other[cols]])
 
 
-def _boundary(mesh: Mesh, inside: np.ndarray, other: np.ndarray) -> np.ndarray:
-    """(n,) mask of the ``inside`` vertices that have a neighbour in ``other`` (both masks)."""
+def boundary_mask(mesh: Mesh, inside: np.ndarray, other: np.ndarray) -> np.ndarray:
+    """The ``inside`` vertices that have a mesh neighbour in ``other``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    inside, other : (n,) bool
+
+    Returns
+    -------
+    (n,) bool
+    """
     out = np.zeros(mesh.n_vertices, dtype=bool)
     out[_boundary_of(mesh, np.flatnonzero(inside), other)] = True
     return out

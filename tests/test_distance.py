@@ -62,9 +62,9 @@ def test_surface_from_a_cap_boundary_on_a_sphere(sphere40k):
     V = sphere40k.vertices
     polar = great_circle(V, 0)
     cap = polar < 0.5
-    from falloff.engine.regions import _boundary
+    from falloff.engine.regions import boundary_mask
 
-    b = _boundary(sphere40k, cap, ~cap)
+    b = boundary_mask(sphere40k, cap, ~cap)
     d = distance_field(sphere40k, b, "surface")
     exact = np.abs(polar - polar[b].mean())
     out = ~cap & (exact > 0.05)

@@ -9,7 +9,7 @@ import warnings
 import numpy as np
 import pytest
 from falloff.engine import Mesh, distance_field
-from falloff.engine.regions import _boundary
+from falloff.engine.regions import boundary_mask
 
 from .geometry import MESHES, great_circle, grid, jittered_square, obtuse_flat, obtuse_fraction, twisted_sphere
 
@@ -32,7 +32,7 @@ def _random_regions(mesh: Mesh, rng: np.random.Generator, count: int):
         part = np.isfinite(d)
         r = np.quantile(d[part], rng.uniform(0.02, 0.1))
         inside = d < r
-        out.append(np.flatnonzero(_boundary(mesh, inside, ~inside)))
+        out.append(np.flatnonzero(boundary_mask(mesh, inside, ~inside)))
     out.append(rng.choice(mesh.n_vertices, 6, replace=False))
     # a boundary on one part plus isolated vertices anywhere (several components where the mesh has them)
     out.append(np.union1d(out[0], rng.choice(mesh.n_vertices, 3, replace=False)))

@@ -16,7 +16,6 @@ CI runs a modest number of examples; set ``FALLOFF_FUZZ_EXAMPLES`` for a longer 
 
 from __future__ import annotations
 
-import faulthandler
 import logging
 import os
 import re
@@ -42,15 +41,10 @@ SETTINGS = settings(
 METRICS = ("space", "edges", "surface")
 
 
-@pytest.fixture(autouse=True)
-def watchdog():
-    """A hang anywhere (even in compiled code) ends the run with a traceback instead of stalling CI."""
-    faulthandler.dump_traceback_later(300, exit=True)
-    yield
-    faulthandler.cancel_dump_traceback_later()
-
-
-pytestmark = pytest.mark.filterwarnings("ignore")  # degenerate faces are the point here
+pytestmark = [
+    pytest.mark.filterwarnings("ignore"),  # degenerate faces are the point here
+    pytest.mark.usefixtures("watchdog"),  # 300 s: a hang in compiled code ends the run with a traceback
+]
 
 
 @pytest.fixture(autouse=True, scope="module")

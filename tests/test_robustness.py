@@ -9,7 +9,6 @@ NaN weights, hang (a watchdog ends the run) or crash.
 
 from __future__ import annotations
 
-import faulthandler
 import time
 import warnings
 
@@ -36,12 +35,7 @@ METRICS = ("space", "edges", "surface")
 LIN = Warp.linear()
 
 
-@pytest.fixture(autouse=True)
-def watchdog():
-    """No case may hang: a stuck test (even inside compiled code) ends the run with a traceback."""
-    faulthandler.dump_traceback_later(120, exit=True)
-    yield
-    faulthandler.cancel_dump_traceback_later()
+pytestmark = [pytest.mark.usefixtures("watchdog"), pytest.mark.watchdog(120)]
 
 
 def valid(w: np.ndarray, n: int) -> np.ndarray:
@@ -57,26 +51,6 @@ def fig5c(V, F, row, metric="surface", **kw):
     """Weights of the FIG. 5C deformer on a strip: focal row 60, unaffected row 0, linear warp."""
     d = Deformer("fig5c", focal=row >= 60, falloff=(row > 0) & (row < 60), metric=metric, warp=LIN, **kw)
     return d.weights(Mesh(V, F))
-
-
-def raises(exc: type[FalloffError], *words: str):
-    """pytest.raises for a FalloffError subclass whose message contains every word (case-insensitive)."""
-
-    class _Check:
-        def __enter__(self):
-            self._ctx = pytest.raises(exc)
-            self._info = self._ctx.__enter__()
-            return self._info
-
-        def __exit__(self, *a):
-            out = self._ctx.__exit__(*a)
-            msg = str(self._info.value).lower()
-            assert isinstance(self._info.value, FalloffError)
-            for w in words:
-                assert w.lower() in msg, f"{w!r} not in {msg!r}"
-            return out
-
-    return _Check()
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +95,7 @@ def strip61():
         "mesh-1e-31-across",
     ],
 )
-def test_bad_geometry_is_a_clear_error(vertices, faces, error, words):
+def test_bad_geometry_is_a_clear_error(vertices, faces, error, words, raises):
     with raises(error, *words):
         Mesh(vertices, faces)
 
@@ -136,7 +110,7 @@ def test_errors_are_also_builtin_errors():
 
 
 @pytest.mark.parametrize("metric", METRICS)
-def test_point_cloud_space_weights_are_the_distance_fraction(metric):
+def test_point_cloud_space_weights_are_the_distance_fraction(metric, raises):
     # 11 points on a line: focal {0}, falloff 1..9, unaffected {10}; W = 1 - x / 10 through space.
     V = np.c_[np.arange(11.0), np.zeros(11), np.zeros(11)]
     m = Mesh(V)
@@ -431,7 +405,7 @@ def small():
         "nan-limit",
     ],
 )
-def test_bad_selections_are_clear_errors(small, kwargs, error, words):
+def test_bad_selections_are_clear_errors(small, kwargs, error, words, raises):
     mesh, _ = small
     with raises(error, *words):
         Deformer("d", **(kwargs() if callable(kwargs) else kwargs)).weights(mesh)
@@ -448,7 +422,7 @@ def test_everything_focal_gives_max_weight(small):
     assert np.all(w == 0.7)
 
 
-def test_everything_falloff_needs_a_position(small):
+def test_everything_falloff_needs_a_position(small, raises):
     mesh, row = small
     with raises(RegionError, "control position", "position="):
         Deformer("d", falloff=range(33)).weights(mesh)
@@ -514,7 +488,7 @@ def test_selection_with_duplicates_and_unsorted(small):
         "broken-glb",
     ],
 )
-def test_bad_mesh_files(tmp_path, name, content, error, words):
+def test_bad_mesh_files(tmp_path, name, content, error, words, raises):
     p = tmp_path / name
     if content is not None:
         p.write_bytes(content)
@@ -526,7 +500,7 @@ def test_bad_mesh_files(tmp_path, name, content, error, words):
     assert time.perf_counter() - t0 < 20
 
 
-def test_a_folder_is_not_a_mesh(tmp_path):
+def test_a_folder_is_not_a_mesh(tmp_path, raises):
     (tmp_path / "d.obj").mkdir()
     with raises(MeshFileError, "no mesh file"):
         Mesh.load(tmp_path / "d.obj")

@@ -13,7 +13,7 @@ from falloff.engine import selection as S
 from falloff.widget import WeightEditor
 from falloff.widget import colors as C
 from falloff.widget.scheduler import Coalescer
-from falloff.widget.viewport import _PLANE_OVERSIZE
+from falloff.widget.viewport import PLANE_OVERSIZE
 
 from .geometry import MESHES, grid
 
@@ -28,7 +28,7 @@ def plane_rig() -> Rig:
 def uv_of(ndc) -> list[float]:
     """The screen-plane uv the browser reports for a mouse at ``ndc``."""
     x, y = ndc
-    return [(x / _PLANE_OVERSIZE + 1) / 2, (y / _PLANE_OVERSIZE + 1) / 2]
+    return [(x / PLANE_OVERSIZE + 1) / 2, (y / PLANE_OVERSIZE + 1) / 2]
 
 
 def ndc_of_vertex(ed: WeightEditor, i: int) -> np.ndarray:

@@ -21,7 +21,7 @@ if TYPE_CHECKING:
     from falloff.engine import Mesh
 
 #: The screen plane is this many times larger than the view, so every mouse position hits it.
-_PLANE_OVERSIZE = 2.0
+PLANE_OVERSIZE = 2.0
 BACKGROUND = "#eef0f3"
 
 
@@ -199,7 +199,7 @@ class Viewport:
         self.reset_view()
 
     def _plane_geometry(self) -> p3.PlaneBufferGeometry:
-        h = 2.0 * self.plane_distance * math.tan(math.radians(self.fov) / 2.0) * _PLANE_OVERSIZE
+        h = 2.0 * self.plane_distance * math.tan(math.radians(self.fov) / 2.0) * PLANE_OVERSIZE
         return p3.PlaneBufferGeometry(width=h * self.width / self.height, height=h)
 
     def resize(self, width: int, height: int) -> None:
@@ -268,7 +268,7 @@ class Viewport:
     def uv_to_ndc(self, uv: Any) -> np.ndarray:
         """Screen-plane hit uv -> normalized device coordinates."""
         u, v = (float(c) for c in uv)
-        return np.array([(2.0 * u - 1.0) * _PLANE_OVERSIZE, (2.0 * v - 1.0) * _PLANE_OVERSIZE])
+        return np.array([(2.0 * u - 1.0) * PLANE_OVERSIZE, (2.0 * v - 1.0) * PLANE_OVERSIZE])
 
     def ndc_to_pixels(self, ndc: Any) -> np.ndarray:
         """NDC -> canvas pixel coordinates (x right, y down)."""

@@ -1,0 +1,46 @@
+"""Fixtures shared by the test files.
+
+- ``watchdog``: a hang anywhere (even inside compiled code) ends the run with a traceback instead
+  of stalling CI. Use it with ``pytestmark = pytest.mark.usefixtures("watchdog")``; the limit is
+  300 s per test unless the test (or its module) is marked ``@pytest.mark.watchdog(seconds)``.
+- ``raises``: ``pytest.raises`` for a :class:`~falloff.engine.errors.FalloffError` subclass whose
+  message contains every given word (case-insensitive): the error names its fix.
+"""
+
+from __future__ import annotations
+
+import faulthandler
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+
+import pytest
+from falloff.engine import FalloffError
+
+WATCHDOG_SECONDS = 300.0
+
+
+@pytest.fixture
+def watchdog(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Dump every thread's traceback and exit if the test runs past its limit."""
+    marker = request.node.get_closest_marker("watchdog")
+    seconds = float(marker.args[0]) if marker is not None and marker.args else WATCHDOG_SECONDS
+    faulthandler.dump_traceback_later(seconds, exit=True)
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
+@contextmanager
+def _raises(exc: type[FalloffError], *words: str) -> Iterator[pytest.ExceptionInfo]:
+    assert issubclass(exc, FalloffError), f"{exc.__name__} is not a FalloffError"
+    with pytest.raises(exc) as info:
+        yield info
+    msg = str(info.value).lower()
+    missing = [w for w in words if w.lower() not in msg]
+    assert not missing, f"{missing} not in {msg!r}"
+
+
+@pytest.fixture
+def raises() -> Callable[..., object]:
+    """``with raises(RegionError, "focal", "paint"):`` (see the module docstring)."""
+    return _raises
+
