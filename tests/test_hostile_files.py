@@ -637,15 +637,15 @@ def test_devices_and_sockets_fail_fast(tmp_path):
 
 def test_values_adding_up_to_more_than_the_file_are_refused(tmp_path):
     """Item 1: the cell budget (lengths from record headers) against the file's size."""
-    from falloff.engine import store
+    from falloff.engine import project
 
     p = C.base_project(tmp_path)
-    size = store._check_header(str(p))
-    con = store._connect_ro(str(p), size)
+    size = project._check_header(str(p))
+    con = project._connect_ro(str(p), size)
     try:
-        store._check_cells(con, str(p), size)  # a sound file fits in itself
+        project._check_cells(con, str(p), size)  # a sound file fits in itself
         with pytest.raises(ProjectFileError, match="values add up to"):
-            store._check_cells(con, str(p), 1000)  # as if its cells shared pages
+            project._check_cells(con, str(p), 1000)  # as if its cells shared pages
     finally:
         con.close()
 
