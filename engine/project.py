@@ -305,10 +305,12 @@ def _write_db(
         for stmt in _SCHEMA.split(";"):
             if stmt.strip():
                 con.execute(stmt)
+        bblob = _blob(blended, "<f8")
         con.executemany(
             "INSERT INTO meta VALUES (?, ?)",
             [
                 ("format", FORMAT),
+                ("blended_sha256", hashlib.sha256(bblob).hexdigest()),
                 ("schema_version", str(PARAMETRIC_SCHEMA if spec_model is not None else MESH_SCHEMA)),
                 ("falloff_version", package_version()),
                 ("saved_at", time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())),
@@ -330,7 +332,7 @@ def _write_db(
         con.executemany("INSERT INTO deformers VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
         con.execute(
             "INSERT INTO blended VALUES (0, ?, ?, ?)",
-            (int(blended.shape[0]), int(blended.shape[1]), _blob(blended, "<f8")),
+            (int(blended.shape[0]), int(blended.shape[1]), bblob),
         )
         con.execute("COMMIT")
     finally:
@@ -667,9 +669,16 @@ def read_blended(path: str | os.PathLike[str]) -> tuple[np.ndarray, list[str]]:
     size = _check_header(p)
     con = _connect_ro(p, size)
     try:
-        _read_meta(con, p)
+        meta = _read_meta(con, p)
+        _check_cells(con, p, size, meta["schema_version"])
         rows, cols, blob = _one(con, "SELECT n_rows, n_cols, weights FROM blended", "blended", p)
         w = _array(blob, "<f8", (rows, cols), "the blended weights", p)
+        digest = meta.get("blended_sha256")  # absent in files saved before issue 14
+        if digest is not None and digest != hashlib.sha256(blob).hexdigest():
+            raise ProjectFileError(
+                f"{p}: the blended weights fail their checksum (changed after saving); open it with Rig.open, "
+                "which recomputes them"
+            )
         names = [_text(n, "a deformer name", p) for (n,) in con.execute("SELECT name FROM deformers ORDER BY ord")]
     except (sqlite3.DatabaseError, UnicodeDecodeError) as exc:  # text that is not UTF-8 is damage too
         raise ProjectFileError(f"{p} is damaged (SQLite: {exc})") from None

@@ -666,3 +666,21 @@ def test_cached_weights_without_a_checksum_are_recomputed_once(tmp_path):
     again = Rig.open(p)
     again.raw_weights()
     assert again.stats["computed"] == 0
+
+
+def test_tampered_blended_weights_fail_their_checksum(tmp_path):
+    """Item 22: the blended matrix read without a Rig (store.read_blended) is checked too."""
+    from falloff.engine import store
+
+    rig = C.base_rig()
+    p = tmp_path / "b.falloff"
+    rig.save(p)
+    w, names = store.read_blended(p)
+    np.testing.assert_array_equal(w, rig.weights())
+    con = sqlite3.connect(p)
+    con.execute("UPDATE blended SET weights = ?", ((w * 0.5).astype("<f8").tobytes(),))
+    con.commit()
+    con.close()
+    with pytest.raises(ProjectFileError, match="fail their checksum"):
+        store.read_blended(p)
+    np.testing.assert_array_equal(Rig.open(p).weights(), rig.weights())  # the rig recomputes them
