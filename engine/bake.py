@@ -143,10 +143,12 @@ class BakeItem:
     force: bool = False
 
     def to_dict(self) -> dict[str, Any]:
+        """This item as plain data (JSON- and Dask-friendly; ``formats`` as a list)."""
         return {**asdict(self), "formats": list(self.formats)}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> BakeItem:
+        """Rebuild an item from :meth:`to_dict` output."""
         return cls(**{**d, "formats": tuple(d["formats"])})
 
     def output(self, fmt: str) -> str:
@@ -155,6 +157,7 @@ class BakeItem:
 
     @property
     def manifest(self) -> str:
+        """Path of this item's manifest, ``OUT/.falloff-manifests/NAME.bake.json``."""
         return os.path.join(self.out_dir, MANIFESTS, self.name + MANIFEST)
 
 
@@ -196,14 +199,17 @@ class BakeResult:
     stages: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """This result as plain data (what a worker process or Dask task returns)."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> BakeResult:
+        """Rebuild a result from :meth:`to_dict` output."""
         return cls(**d)
 
     @property
     def ok(self) -> bool:
+        """True unless the item failed (baked or skipped as current)."""
         return self.status != "failed"
 
 
@@ -676,9 +682,11 @@ class Progress:
 
     @property
     def remaining(self) -> int:
+        """Items neither finished nor failed yet."""
         return self.total - self.done - self.failed
 
     def line(self) -> str:
+        """The one-line bar: finished/total, done, current, failed, remaining, elapsed seconds."""
         finished = self.done + self.failed
         fill = int(round(self.width * finished / self.total)) if self.total else self.width
         bar = "#" * fill + "-" * (self.width - fill)
@@ -689,10 +697,12 @@ class Progress:
         )
 
     def start(self) -> None:
+        """Draw the empty bar (on a terminal only)."""
         if self.enabled and self.tty:
             self._write("\r" + self.line())
 
     def update(self, result: BakeResult) -> None:
+        """Count one finished item and redraw (a terminal) or print one line per item (a log)."""
         if result.status == "failed":
             self.failed += 1
         else:
@@ -706,6 +716,7 @@ class Progress:
             self._write(f"{self.line()}  {result.status}: {result.name}\n")
 
     def close(self) -> None:
+        """End the bar's line on a terminal."""
         if self.enabled and self.tty and self._drawn:
             self._write("\n")
 

@@ -80,6 +80,7 @@ class Control:
 
     @property
     def position(self) -> np.ndarray:  # pragma: no cover - overridden
+        """Where the control sits at rest, (3,) float64 (each kind says which point: pivot, box centre, midpoint)."""
         raise NotImplementedError
 
     def deform(self, points: Any) -> np.ndarray:  # pragma: no cover - overridden
@@ -233,9 +234,17 @@ class MatrixControl(Control):
         return self
 
     def is_identity(self) -> bool:
+        """True when the matrix is exactly the identity (the control is at rest)."""
         return bool(np.array_equal(self._matrix, np.eye(4)))
 
     def deform(self, points: Any) -> np.ndarray:
+        """Move ``points`` (n, 3) by the matrix about the pivot: ``pivot + A (p - pivot) + t``.
+
+        Returns
+        -------
+        (n, 3) float64
+            A new array (a copy at rest).
+        """
         p = _as_points(points)
         if self.is_identity():
             return p.copy()
@@ -243,6 +252,7 @@ class MatrixControl(Control):
         return self.pivot + (p - self.pivot) @ a.T + self._matrix[:3, 3]
 
     def to_dict(self) -> dict:
+        """Plain data for :func:`control_from_dict` (JSON-safe)."""
         return {"kind": self.kind, "matrix": self._matrix.tolist(), "pivot": self.pivot.tolist()}
 
 
@@ -363,6 +373,7 @@ class LatticeControl(Control):
         return self
 
     def is_identity(self) -> bool:
+        """True when every lattice point is at its rest position."""
         return bool(np.array_equal(self._points, self.rest_points()))
 
     def local_coordinates(self, points: Any) -> np.ndarray:
@@ -381,6 +392,12 @@ class LatticeControl(Control):
         return np.einsum("pi,pic->pc", bs, tmp, optimize=True)
 
     def deform(self, points: Any) -> np.ndarray:
+        """Move ``points`` (n, 3) by the Bernstein (Sederberg-Parry) lattice; points outside its box stay.
+
+        Returns
+        -------
+        (n, 3) float64
+        """
         p = _as_points(points)
         out = p.copy()
         if len(p) == 0:
@@ -401,6 +418,7 @@ class LatticeControl(Control):
         return out
 
     def to_dict(self) -> dict:
+        """Plain data for :func:`control_from_dict` (JSON-safe)."""
         return {
             "kind": self.kind,
             "lower": self.lower.tolist(),
@@ -505,13 +523,21 @@ class CurveControl(Control):
         return self
 
     def reset(self) -> CurveControl:
+        """Put the deformed polyline back at rest; returns ``self``."""
         self._deformed = self.rest.copy()
         return self
 
     def is_identity(self) -> bool:
+        """True when the deformed polyline equals the rest polyline."""
         return bool(np.array_equal(self._deformed, self.rest))
 
     def deform(self, points: Any) -> np.ndarray:
+        """Move ``points`` (n, 3) with the closest point of the rest polyline (a wire deformer).
+
+        Returns
+        -------
+        (n, 3) float64
+        """
         p = _as_points(points)
         if len(p) == 0:
             return p.copy()
@@ -520,6 +546,7 @@ class CurveControl(Control):
         return p + (1.0 - t)[:, None] * disp[seg] + t[:, None] * disp[seg + 1]
 
     def to_dict(self) -> dict:
+        """Plain data for :func:`control_from_dict` (JSON-safe)."""
         return {"kind": self.kind, "rest": self.rest.tolist(), "deformed": self._deformed.tolist()}
 
 
@@ -729,13 +756,21 @@ class SurfaceControl(Control):
         return self
 
     def reset(self) -> SurfaceControl:
+        """Put the deformed patch back at rest; returns ``self``."""
         self._deformed = self.vertices.copy()
         return self
 
     def is_identity(self) -> bool:
+        """True when the deformed patch equals the rest patch."""
         return bool(np.array_equal(self._deformed, self.vertices))
 
     def deform(self, points: Any) -> np.ndarray:
+        """Move ``points`` (n, 3) with the closest point of the rest patch (barycentric displacement).
+
+        Returns
+        -------
+        (n, 3) float64
+        """
         p = _as_points(points)
         if len(p) == 0:
             return p.copy()
@@ -744,6 +779,7 @@ class SurfaceControl(Control):
         return p + np.einsum("pk,pkc->pc", bary, disp)
 
     def to_dict(self) -> dict:
+        """Plain data for :func:`control_from_dict` (JSON-safe)."""
         return {
             "kind": self.kind,
             "vertices": self.vertices.tolist(),

@@ -120,6 +120,7 @@ class ControlNet:
 
     @property
     def n_vertices(self) -> int:
+        """Number of control points (the rows of every weight array on this net)."""
         return len(self._vertices)
 
     @property
@@ -184,10 +185,12 @@ class ControlNet:
 
     @property
     def n_components(self) -> int:
+        """Number of connected parts of the net."""
         return int(self._components[0])
 
     @cached_property
     def component_sizes(self) -> np.ndarray:
+        """Control points per connected part, (n_components,) int64."""
         return np.bincount(self.components, minlength=self.n_components)
 
     @cached_property
@@ -208,6 +211,7 @@ class ControlNet:
 
     @cached_property
     def kdtree(self) -> cKDTree:
+        """A :class:`scipy.spatial.cKDTree` over the control points (built once)."""
         return cKDTree(self._vertices)
 
     @cached_property

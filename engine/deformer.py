@@ -238,6 +238,7 @@ class Deformer:
 
     @property
     def max_weight(self) -> float:
+        """The upper limit applied after the warp (the patent's maximum), in [0, 1]."""
         return self._max
 
     @max_weight.setter
@@ -246,6 +247,7 @@ class Deformer:
 
     @property
     def min_weight(self) -> float:
+        """The lower limit applied after the warp (the patent's minimum), in [0, 1]."""
         return self._min
 
     @min_weight.setter

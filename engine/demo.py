@@ -10,6 +10,7 @@ from . import Deformer, Mesh, Warp, distance_field
 
 
 def main() -> None:
+    """Print the weights of one deformer on the shipped cow (``falloff demo``)."""
     mesh = Mesh.example("spot")
     # Paint as a script would: the focal region is a small patch around one vertex of the head,
     # the falloff region the ring around it.

@@ -299,10 +299,12 @@ class Mesh:
 
     @property
     def n_vertices(self) -> int:
+        """Number of vertices, ``len(vertices)``."""
         return len(self._vertices)
 
     @property
     def n_faces(self) -> int:
+        """Number of triangles, ``len(faces)``."""
         return len(self._faces)
 
     def __len__(self) -> int:
@@ -448,6 +450,7 @@ class Mesh:
 
     @property
     def n_components(self) -> int:
+        """Number of connected components of the edge graph (an isolated vertex is one)."""
         return int(self._components[0])
 
     @cached_property

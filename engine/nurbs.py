@@ -302,6 +302,7 @@ class NurbsSurface(_Parametric):
 
     @property
     def degree(self) -> tuple[int, int]:
+        """The polynomial degrees ``(p, q)`` in u and v."""
         return self._degree
 
     @property
@@ -483,6 +484,7 @@ class SplineCurve(_Parametric):
 
     @property
     def degree(self) -> int:
+        """The polynomial degree."""
         return self._degree
 
     @property
@@ -492,6 +494,7 @@ class SplineCurve(_Parametric):
 
     @property
     def domain(self) -> tuple[float, float]:
+        """The parameter interval ``(t_min, t_max)`` the curve is defined on."""
         return bspline.domain(self._knots, self._degree)
 
     def __repr__(self) -> str:
@@ -615,6 +618,7 @@ class SplineCurve(_Parametric):
         return SplineCurve(P.reshape(-1, 3), self._degree, self._knots, self._w, name=self.name)
 
     def to_dict(self) -> dict[str, Any]:
+        """Plain data (control points, weights, knots, degree, name) for :meth:`from_dict` and project files."""
         return {
             "kind": "spline_curve",
             "name": self.name,
@@ -626,6 +630,7 @@ class SplineCurve(_Parametric):
 
     @classmethod
     def from_dict(cls, d: Any) -> SplineCurve:
+        """Rebuild a curve from :meth:`to_dict` output (validated; :class:`NurbsError` on bad data)."""
         if not isinstance(d, dict) or d.get("kind") != "spline_curve":
             raise NurbsError("a saved spline curve must be a dict with kind 'spline_curve'")
         return cls(d.get("control_points"), d.get("degree", 3), d.get("knots"), d.get("weights"),

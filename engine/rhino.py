@@ -61,6 +61,10 @@ def _full_knots(onx: Any) -> list[float]:
 
 
 def surface_dict(s: Any, name: str) -> dict[str, Any]:
+    """A rhino3dm NURBS surface as :meth:`NurbsSurface.from_dict` data.
+
+    (nu, nv, 3) points, (nu, nv) weights, knots and degrees.
+    """
     nu, nv = s.Points.CountU, s.Points.CountV
     P = np.zeros((nu, nv, 3))
     w = np.ones((nu, nv))
@@ -80,6 +84,7 @@ def surface_dict(s: Any, name: str) -> dict[str, Any]:
 
 
 def curve_dict(c: Any, name: str) -> dict[str, Any]:
+    """A rhino3dm NURBS curve as :meth:`SplineCurve.from_dict` data: (n, 3) points, (n,) weights, knots, degree."""
     n = len(c.Points)
     P = np.zeros((n, 3))
     w = np.ones(n)

@@ -491,10 +491,12 @@ class Rig:
 
     @property
     def can_undo(self) -> bool:
+        """True when there is a step to undo."""
         return bool(self._undo)
 
     @property
     def can_redo(self) -> bool:
+        """True when there is an undone step to redo."""
         return bool(self._redo)
 
     @property
@@ -619,17 +621,21 @@ class Rig:
             e.color = c
 
     def is_hidden(self, key: str | int | Deformer) -> bool:
+        """True when the deformer is hidden from the display (its weights still count)."""
         return self._entry(key).hidden
 
     def is_locked(self, key: str | int | Deformer) -> bool:
+        """True when the deformer is locked: edits are refused and normalization leaves it as it is."""
         return self._entry(key).locked
 
     @property
     def hidden(self) -> list[bool]:
+        """Each deformer's hidden flag, in order (a new list)."""
         return [e.hidden for e in self._entries]
 
     @property
     def locked(self) -> list[bool]:
+        """Each deformer's locked flag, in order (a new list)."""
         return [e.locked for e in self._entries]
 
     def set_hidden(self, key: str | int | Deformer, hidden: bool = True) -> None:

@@ -159,6 +159,7 @@ class Warp:
 
     @property
     def kind(self) -> str:
+        """The warp's name: one of :data:`falloff.engine.warp.KINDS`."""
         return self._kind
 
     @property

@@ -85,28 +85,34 @@ class DeformerActions:
         return name
 
     def set_color(self, name: str, color: str) -> None:
+        """Set deformer ``name``'s colour (one undo step; a bad colour shows in the status line)."""
         with self.lock:
             self._guard(lambda: self.rig.set_color(name, color))
 
     def set_hidden(self, name: str, hidden: bool) -> None:
+        """Hide or show deformer ``name`` (one undo step)."""
         with self.lock:
             self._guard(lambda: self.rig.set_hidden(name, hidden))
 
     def set_locked(self, name: str, locked: bool) -> None:
+        """Lock or unlock deformer ``name`` (one undo step)."""
         with self.lock:
             self._guard(lambda: self.rig.set_locked(name, locked))
 
     def set_metric(self, metric: str) -> None:
+        """Set the active deformer's distance metric ("space", "edges" or "surface")."""
         if self.active is not None:
             with self.lock:
                 self._guard(lambda: self.rig.set_metric(self.active, metric))
 
     def set_limits(self, max_weight: float | None = None, min_weight: float | None = None) -> None:
+        """Set the active deformer's maximum and/or minimum weight (None keeps one)."""
         if self.active is not None:
             with self.lock:
                 self._guard(lambda: self.rig.set_limits(self.active, max_weight, min_weight))
 
     def set_blend(self, mode: str) -> None:
+        """Set how the rig blends its deformers (:data:`falloff.engine.blend.BLEND_MODES`)."""
         with self.lock:
             self._guard(lambda: self.rig.set_blend(mode))
 

@@ -107,6 +107,7 @@ class Autosave:
 
     @property
     def closed(self) -> bool:
+        """True once :meth:`close` ran: nothing more is saved."""
         return self._closed
 
     def __repr__(self) -> str:

@@ -255,6 +255,7 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, W.VBox):
         self.request_recompute()
 
     def set_gradations(self, on: bool) -> None:
+        """Show (True) or hide the weight gradation bands, keeping the checkbox in step."""
         self.gradations = bool(on)
         if self.gradations_box.value != self.gradations:
             self.gradations_box.value = self.gradations

@@ -50,6 +50,7 @@ class SpanEdit:
         return self._stack is not None
 
     def open(self, label: str) -> None:
+        """Open a rig transaction named ``label`` (an open span with the same label goes on)."""
         with self.lock:
             if self._stack is not None and self.label == label:
                 return
@@ -59,6 +60,7 @@ class SpanEdit:
             self._stack, self.label = stack, label
 
     def commit(self) -> None:
+        """Close the open span: its edits become one undo step (errors go to ``on_error``)."""
         with self.lock:
             if self._timer is not None:
                 self._timer.cancel()
@@ -71,6 +73,7 @@ class SpanEdit:
                     self.on_error(exc)
 
     def commit_later(self, seconds: float) -> None:
+        """Commit after ``seconds``; a later call restarts the wait, so quick edits stay one step."""
         if self._timer is not None:
             self._timer.cancel()
         self._timer = threading.Timer(seconds, self.commit)
@@ -134,6 +137,7 @@ class Gestures:
 
     # ------------------------------------------------------------------ pointer events
     def on_down(self, change: dict) -> None:
+        """Pointer pressed at ``change["new"]`` (u, v on the screen plane): start a stroke, pick or drag."""
         uv = change["new"]
         if list(uv) == SENTINEL_UV:
             return
@@ -166,6 +170,7 @@ class Gestures:
             ed.select_primitive(ed.tool, point)
 
     def on_move(self, change: dict) -> None:
+        """Pointer moved: extend the stroke, drag or hover readout."""
         uv = change["new"]
         if list(uv) == SENTINEL_UV:
             return
@@ -197,6 +202,7 @@ class Gestures:
         ed._hover(shown, face)
 
     def on_up(self, change: dict) -> None:
+        """Pointer released: end the stroke or drag and commit its undo step."""
         uv = change["new"]
         if list(uv) == SENTINEL_UV:
             return

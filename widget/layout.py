@@ -89,10 +89,12 @@ class OpeningBar:
             self.bar = None
 
     def step(self, value: float) -> None:
+        """Move the bar to ``value`` in [0, 1]."""
         if self.bar is not None:
             self.bar.value = value
 
     def close(self) -> None:
+        """Remove the bar (blanking its output first)."""
         if self.bar is not None:
             # Blank the output first: Voila draws outputs after the cell ran, and a closed widget left
             # in them shows as "Error displaying widget: model not found".

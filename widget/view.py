@@ -118,6 +118,7 @@ class View:
         }
 
     def readout_html(self, vertex: int) -> str:
+        """The hover readout for ``vertex``: the active deformer's region, distances and weight there (HTML)."""
         ed = self.ed
         try:
             r = self.readout_values(vertex)
@@ -156,6 +157,7 @@ class View:
         return ""
 
     def status_html(self) -> str:
+        """The status line: mode, tool and target (or brush), symmetry, the point count and more (HTML)."""
         ed = self.ed
         tools = dict((v, k) for k, v in ed.TOOLS)
         mode = "Paint" if ed.mode == "paint" else "Orbit"

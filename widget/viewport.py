@@ -366,6 +366,7 @@ class Viewport:
             self.control_marker.visible = True
 
     def set_wireframe(self, on: bool) -> None:
+        """Show (True) or hide the wireframe overlay."""
         self.wireframe.visible = bool(on)
 
     def set_orbit(self, enabled: bool) -> None:
