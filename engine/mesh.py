@@ -281,6 +281,21 @@ class Mesh:
         m.triangles = o3d.utility.Vector3iVector(self._faces.astype(np.int32, copy=True))
         return m
 
+    @cached_property
+    def raycasting_scene(self) -> Any:
+        """An open3d ``RaycastingScene`` of this mesh (float32 copies), built on first use.
+
+        The one scene every ray cast (picking, occlusion, limb crossings) shares; it lives as long
+        as the mesh, whose vertices and faces never change.
+        """
+        o3d = import_open3d()
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(
+            o3d.core.Tensor(np.ascontiguousarray(self._vertices, dtype=np.float32)),
+            o3d.core.Tensor(np.ascontiguousarray(self._faces, dtype=np.uint32)),
+        )
+        return scene
+
     @classmethod
     def from_open3d(cls, m: Any, name: str | None = None) -> Mesh:
         """Build a Mesh from an ``open3d.geometry.TriangleMesh``."""

@@ -26,6 +26,7 @@ from . import selection as S
 from .distance import distance_field
 from .errors import RegionError
 from .mesh import import_open3d
+from .selection import view_ray
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -441,7 +442,7 @@ def _ray_crossings(mesh: Mesh, origin: Any, direction: Any, max_hits: int) -> tu
     o = np.asarray(origin, dtype=np.float64).reshape(3)
     d = np.asarray(direction, dtype=np.float64).reshape(3)
     d = d / np.linalg.norm(d)
-    scene = S._raycasting_scene(mesh, o3d)
+    scene = mesh.raycasting_scene
     eps = 1e-6 * float(mesh.scale or 1.0)
     ts: list[float] = []
     faces: list[int] = []
@@ -465,17 +466,6 @@ def limb_hits(mesh: Mesh, vp: Any, ndc: Any) -> list[tuple[int, np.ndarray]]:
     origin, direction = view_ray(vp, ndc)
     ts, faces = _ray_crossings(mesh, origin, direction, 2)
     return [(int(f), origin + direction * t) for t, f in zip(ts, faces, strict=True)]
-
-
-def view_ray(vp: Any, ndc: Any) -> tuple[np.ndarray, np.ndarray]:
-    """The camera ray through a screen position: origin on the near plane and unit direction."""
-    m = np.asarray(vp, dtype=np.float64).reshape(4, 4)
-    inv = np.linalg.inv(m)
-    x, y = (float(c) for c in np.asarray(ndc, dtype=np.float64).reshape(2))
-    ends = np.array([[x, y, -1.0, 1.0], [x, y, 1.0, 1.0]]) @ inv.T
-    ends = ends[:, :3] / ends[:, 3:4]
-    d = ends[1] - ends[0]
-    return ends[0], d / np.linalg.norm(d)
 
 
 def limb_center(mesh: Mesh, vp: Any, ndc: Any) -> np.ndarray | None:

@@ -246,32 +246,12 @@ def visible(mesh: Mesh, vp: Any, candidates: Any = None, *, tolerance: float = 1
     ok = dist > 0
     direction = np.zeros_like(ray)
     direction[ok] = ray[ok] / dist[ok, None]
-    scene = _raycasting_scene(mesh, o3d)
+    scene = mesh.raycasting_scene
     rays = o3d.core.Tensor(np.c_[near, direction].astype(np.float32))
     t_hit = scene.cast_rays(rays)["t_hit"].numpy().astype(np.float64)
     slack = tolerance * float(mesh.scale)
     out[idx] = ok & (t_hit >= dist - slack)
     return out
-
-
-_SCENES: dict[int, tuple[Any, Any]] = {}
-
-
-def _raycasting_scene(mesh: Mesh, o3d: Any) -> Any:
-    """One open3d RaycastingScene per mesh, built on first use and kept while the mesh lives."""
-    key = id(mesh)
-    hit = _SCENES.get(key)
-    if hit is not None and hit[0] is mesh:
-        return hit[1]
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(
-        o3d.core.Tensor(np.ascontiguousarray(mesh.vertices, dtype=np.float32)),
-        o3d.core.Tensor(np.ascontiguousarray(mesh.faces, dtype=np.uint32)),
-    )
-    if len(_SCENES) > 8:
-        _SCENES.clear()
-    _SCENES[key] = (mesh, scene)
-    return scene
 
 
 def pick(mesh: Mesh, vp: Any, ndc: Any) -> tuple[int, np.ndarray] | None:
@@ -281,24 +261,42 @@ def pick(mesh: Mesh, vp: Any, ndc: Any) -> tuple[int, np.ndarray] | None:
     against the mesh (open3d ``RaycastingScene``, built once per mesh).
     """
     o3d = import_open3d()  # lazy: ~1 s import
+    with np.errstate(invalid="ignore", divide="ignore"):
+        origin, direction = view_ray(vp, ndc)
+    if not (np.isfinite(origin).all() and np.isfinite(direction).all()):
+        return None
+    ans = mesh.raycasting_scene.cast_rays(o3d.core.Tensor(np.r_[origin, direction][None, :].astype(np.float32)))
+    t = float(ans["t_hit"].numpy()[0])
+    if not np.isfinite(t):
+        return None
+    face = int(ans["primitive_ids"].numpy()[0])
+    return face, origin + t * direction
 
+
+def view_ray(vp: Any, ndc: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The camera ray through a screen position.
+
+    Parameters
+    ----------
+    vp : (4, 4) array_like
+        View-projection matrix of the camera.
+    ndc : (2,) array_like
+        x, y in [-1, 1].
+
+    Returns
+    -------
+    origin : (3,) float64
+        On the near plane.
+    direction : (3,) float64
+        Unit length (NaN for a degenerate camera).
+    """
     m = np.asarray(vp, dtype=np.float64).reshape(4, 4)
     inv = np.linalg.inv(m)
     x, y = (float(c) for c in np.asarray(ndc, dtype=np.float64).reshape(2))
     ends = np.array([[x, y, -1.0, 1.0], [x, y, 1.0, 1.0]]) @ inv.T
     ends = ends[:, :3] / ends[:, 3:4]
-    direction = ends[1] - ends[0]
-    length = float(np.linalg.norm(direction))
-    if not np.isfinite(length) or length == 0:
-        return None
-    direction /= length
-    scene = _raycasting_scene(mesh, o3d)
-    ans = scene.cast_rays(o3d.core.Tensor(np.r_[ends[0], direction][None, :].astype(np.float32)))
-    t = float(ans["t_hit"].numpy()[0])
-    if not np.isfinite(t):
-        return None
-    face = int(ans["primitive_ids"].numpy()[0])
-    return face, ends[0] + t * direction
+    d = ends[1] - ends[0]
+    return ends[0], d / np.linalg.norm(d)
 
 
 def marquee(mesh: Mesh, vp: Any, corner_a: Any, corner_b: Any, *, visible_only: bool = True) -> np.ndarray:
