@@ -309,7 +309,7 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         p.page.evaluate(HOOK_JS, n * 3)
         p.click_button("falloff-mode", "Paint")
         _, px = visible_points(p, [(0.0, 0.2), (-0.2, 0.0), (0.2, -0.2)])
-        frame_ms, kernel_ms = [], []
+        frame_ms, kernel_ms, upload_ms = [], [], []
         for xy in px:
             ((x, y),) = p.to_page([xy])
             p.page.mouse.move(x, y)
@@ -321,6 +321,7 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
             settle(p)
             lat = _frame_latency(p.page.evaluate("window.__falloffLatency.take()"))
             frame_ms.append(None if lat is None else round(lat["press_to_frame_ms"]))
+            upload_ms.append(None if lat is None else round(lat["press_to_upload_ms"]))
             ev = p.value("[(t, e) for t, e in editor.events]")
             downs = [t for t, e in ev if e == "down"]
             draws = [t for t, e in ev if e.startswith("draw") and downs and t > downs[-1]]
@@ -330,6 +331,7 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
             "mesh": "icosphere(8)",
             "vertices": n,
             "open_and_first_draw_s": round(opened_s, 1),
+            "in_page_press_to_colours_uploaded_ms": upload_ms,
             "in_page_press_to_frame_ms": frame_ms,
             "kernel_press_to_recolor_sent_ms": kernel_ms,
         }
