@@ -289,3 +289,20 @@ def test_undo_restores_weights_from_the_cache():
     rig.redo()
     rig.deformer_weights("d")
     assert rig.stats["computed"] == computed, "undo or redo recomputed weights it had"
+
+
+def test_a_selection_with_a_weight_brush_floods_the_selection(editor):
+    ed = editor
+    ed.rig.set_regions("d", focal=[220], falloff=np.arange(100, 340))
+    ed.set_brush("value")
+    ed.brush_value, ed.brush_strength = 0.25, 1.0
+    ed.set_mode("paint")
+    ed.set_tool("marquee")
+    gesture(ed, [np.array([-0.3, -0.2]), np.array([0.2, 0.3])])
+    ndc, _ = S.project(ed.mesh, ed.viewport.view_projection())
+    inside = (ndc[:, 0] >= -0.3) & (ndc[:, 0] <= 0.2) & (ndc[:, 1] >= -0.2) & (ndc[:, 1] <= 0.3)
+    assert inside.sum() > 5
+    # the regions are untouched; every selected vertex now weighs the brush value exactly
+    assert ed.rig["d"].focal.tolist() == [220] and ed.rig.history[-1] == "marquee selection"
+    np.testing.assert_allclose(ed.rig.deformer_weights("d")[inside], 0.25)
+    assert set(ed.rig["d"].overrides[0].tolist()) == set(np.flatnonzero(inside).tolist())

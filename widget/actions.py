@@ -179,6 +179,9 @@ class PaintActions:
             return self._apply(sel, label="lasso selection")
 
     def _apply(self, sel: np.ndarray, label: str | None = None) -> int:
+        """A selection edits the regions; with a weight brush (Value, Add, Smooth) it floods the selection."""
+        if self.brush != "regions" and label:
+            return self._edit(lambda: self._flood_mask(self.brush, np.asarray(sel, dtype=bool)), label) or 0
         fn = lambda: P.apply_selection(self.rig, self.active, sel, self.target, self.op, mirror=self.mirror())  # noqa: E731
         return self._edit(fn, label) or 0
 
@@ -210,14 +213,17 @@ class PaintActions:
 
     def _flood(self, brush: str) -> int:
         with self.rig.transaction(f"flood {brush}"):
-            mirror = self.mirror()
-            mask = P.region_mask(self.rig, self.active, self.target)
-            if mirror is not None:
-                mask = mirror.mirror_mask(mask)
-            return P.flood(
-                self.rig, self.active, brush, self.target, value=self.brush_value, strength=self.brush_strength,
-                sign=-1.0 if self.op == "subtract" else 1.0, selection=mask,
-            )  # fmt: skip
+            return self._flood_mask(brush, P.region_mask(self.rig, self.active, self.target))
+
+    def _flood_mask(self, brush: str, mask: np.ndarray) -> int:
+        """The weight brush at full profile on every vertex of ``mask`` (and its mirror image)."""
+        mirror = self.mirror()
+        if mirror is not None:
+            mask = mirror.mirror_mask(mask)
+        return P.flood(
+            self.rig, self.active, brush, self.target, value=self.brush_value, strength=self.brush_strength,
+            sign=-1.0 if self.op == "subtract" else 1.0, selection=mask,
+        )  # fmt: skip
 
     def clear_corrections(self) -> None:
         """Remove the active deformer's weight corrections (offsets and overrides)."""

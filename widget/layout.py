@@ -57,7 +57,8 @@ vertices you can see are selected. <b>Sphere</b> / <b>Box</b>: click the surface
 makes vertices unaffected; a Falloff stroke never eats the focal region. <b>Weight brushes</b> correct the
 computed weights (the patent's weight correction): <b>Value</b> paints a weight, <b>Add</b> adds (Subtract
 takes away) the value, <b>Smooth</b> relaxes towards the neighbours, each by <b>Strength</b> and fading
-softly to the brush's edge; <b>Flood</b> does it to the whole target region. The Weights display tints
+softly to the brush's edge; <b>Flood</b> does it to the whole target region, and Marquee, Lasso,
+Sphere or Box with a weight brush do it to the vertices they select. The Weights display tints
 corrected vertices teal; <b>Clear corrections</b> removes them.<br>
 <b>Symmetry</b>: every dab, selection, grow / shrink and weight brush also acts at the mirror image
 across the mesh's centre plane; <b>Mirror deformer</b> copies the active deformer to the other side.
