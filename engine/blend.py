@@ -23,16 +23,23 @@ from typing import Any
 
 import numpy as np
 
-from .errors import BlendError
+from .errors import BlendError, qclip
 
-__all__ = ["BLEND_MODES", "BlendError", "blend", "rest_weight"]
+__all__ = ["BLEND_MODES", "BlendError", "blend", "check_blend_mode", "rest_weight"]
 
 BLEND_MODES = ("normalize", "anchor", "none")
 
 
-def _check_mode(mode: str) -> str:
-    if mode not in BLEND_MODES:
-        raise BlendError(f"unknown blend mode {mode!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
+def check_blend_mode(mode: Any) -> str:
+    """The one check of a blend mode name: ``mode`` itself when it is one of :data:`BLEND_MODES`.
+
+    Raises
+    ------
+    BlendError
+        Naming the modes to choose from.
+    """
+    if not isinstance(mode, str) or mode not in BLEND_MODES:
+        raise BlendError(f"unknown blend mode {qclip(mode, 80)}; use one of {', '.join(map(repr, BLEND_MODES))}")
     return mode
 
 
@@ -77,7 +84,7 @@ def blend(weights: Any, mode: str = "normalize", *, locked: Any = None) -> np.nd
     BlendError
         Unknown mode, a matrix that is not 2-D, NaN weights, or a bad ``locked``.
     """
-    _check_mode(mode)
+    check_blend_mode(mode)
     w = np.array(weights, dtype=np.float64, copy=True)
     if w.ndim != 2:
         raise BlendError(f"weights must be an (n_vertices, n_deformers) matrix, got shape {w.shape}")

@@ -56,10 +56,10 @@ from typing import Any
 import numpy as np
 
 from ._files import atomic_write, open_regular, package_version, temp_files, write_target
-from .blend import BLEND_MODES
+from .blend import check_blend_mode
 from .cvnet import points_of
 from .deformer import Deformer
-from .errors import FalloffError, ProjectFileError, clip, qclip
+from .errors import BlendError, FalloffError, ProjectFileError, clip, qclip
 from .mesh import Mesh
 from .record import DeformerRecord, RigRecord
 from .store_model import MODEL_TABLE, PARAMETRIC_SCHEMA, model_spec, read_model, write_model
@@ -603,8 +603,10 @@ def _read_record(con: sqlite3.Connection, path: str) -> RigRecord:
         raise ProjectFileError(f"{path}: the stored mesh does not match its declared size")
     (blend,) = _one(con, "SELECT blend FROM rig", "rig", path)
     blend = _text(blend, "the blend mode", path)
-    if blend not in BLEND_MODES:
-        raise ProjectFileError(f"{path}: unknown blend mode {qclip(blend, 80)}; the file is damaged or newer")
+    try:
+        check_blend_mode(blend)
+    except BlendError:
+        raise ProjectFileError(f"{path}: unknown blend mode {qclip(blend, 80)}; the file is damaged or newer") from None
     query = "SELECT ord, name, spec, color, hidden, locked, fingerprint, n_weights, weights FROM deformers ORDER BY ord"
     records = []
     for _ord, dname, spec, color, hidden, locked, fp, nw, wblob in con.execute(query):

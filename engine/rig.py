@@ -35,8 +35,8 @@ from typing import Any
 import numpy as np
 
 from . import export
-from .blend import BLEND_MODES, BlendError
 from .blend import blend as blend_weights
+from .blend import check_blend_mode
 from .controls import Control, control_from_dict
 from .cvnet import points_of
 from .deformer import Deformer
@@ -213,9 +213,7 @@ class Rig:
         self.model: Model = self._as_model(mesh)
         #: The points the weights live on: the mesh, or the parametric model's control net.
         self.mesh = points_of(self.model)
-        if blend not in BLEND_MODES:
-            raise BlendError(f"unknown blend mode {blend!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
-        self._blend = blend
+        self._blend = check_blend_mode(blend)
         self._entries: list[_Entry] = []
         self._undo: list[_Record] = []
         self._redo: list[_Record] = []
@@ -657,8 +655,7 @@ class Rig:
 
     @blend.setter
     def blend(self, mode: str) -> None:
-        if mode not in BLEND_MODES:
-            raise BlendError(f"unknown blend mode {mode!r}; use one of {', '.join(map(repr, BLEND_MODES))}")
+        check_blend_mode(mode)
         with self.transaction(f"blend {mode}"):
             self._blend = mode
 
