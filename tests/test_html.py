@@ -88,11 +88,11 @@ def test_inferred_regions_are_marked():
 
 
 def test_colours_are_the_editors():
-    assert H.DISPLAY_COLORS["unaffected"] == C.UNAFFECTED
-    assert H.DISPLAY_COLORS["focal"] == C.FOCAL
-    assert H.DISPLAY_COLORS["falloff"] == C.FALLOFF
-    assert H.DISPLAY_COLORS["focal_inferred"] == C.FOCAL_INFERRED
-    assert H.DISPLAY_COLORS["unaffected_inferred"] == C.UNAFFECTED_INFERRED
+    assert H.DISPLAY_COLORS["unaffected"] == C.UNAFFECTED_RGB
+    assert H.DISPLAY_COLORS["focal"] == C.FOCAL_RGB
+    assert H.DISPLAY_COLORS["falloff"] == C.FALLOFF_RGB
+    assert H.DISPLAY_COLORS["focal_inferred"] == C.FOCAL_INFERRED_RGB
+    assert H.DISPLAY_COLORS["unaffected_inferred"] == C.UNAFFECTED_INFERRED_RGB
     assert H.DISPLAY_COLORS["light"] == C.LIGHT and H.DISPLAY_COLORS["dark"] == C.DARK
 
 

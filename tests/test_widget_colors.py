@@ -13,9 +13,9 @@ def test_regions_colors():
     fall = np.array([0, 1, 1, 1, 0, 0], bool)  # vertex 1 is in both: focal wins
     rgb = C.regions_colors(n, focal, fall)
     assert rgb.shape == (6, 3) and rgb.dtype == np.float32
-    np.testing.assert_allclose(rgb[[0, 1]], [C.FOCAL] * 2, atol=1e-6)
-    np.testing.assert_allclose(rgb[[2, 3]], [C.FALLOFF] * 2, atol=1e-6)
-    np.testing.assert_allclose(rgb[[4, 5]], [C.UNAFFECTED] * 2, atol=1e-6)
+    np.testing.assert_allclose(rgb[[0, 1]], [C.FOCAL_RGB] * 2, atol=1e-6)
+    np.testing.assert_allclose(rgb[[2, 3]], [C.FALLOFF_RGB] * 2, atol=1e-6)
+    np.testing.assert_allclose(rgb[[4, 5]], [C.UNAFFECTED_RGB] * 2, atol=1e-6)
 
 
 def test_weights_ramp_is_light_to_dark():
@@ -37,9 +37,9 @@ def test_blend_single_and_mixed():
     np.testing.assert_allclose(rgb[0], [1, 0, 0], atol=1e-6)
     np.testing.assert_allclose(rgb[1], [0, 0, 1], atol=1e-6)
     np.testing.assert_allclose(rgb[2], [0.5, 0, 0.5], atol=1e-6)  # equal parts of both
-    np.testing.assert_allclose(rgb[3], C.UNAFFECTED, atol=1e-6)
+    np.testing.assert_allclose(rgb[3], C.UNAFFECTED_RGB, atol=1e-6)
     # half weight: halfway between the base and the deformer's color
-    np.testing.assert_allclose(rgb[4], 0.5 * np.array(C.UNAFFECTED) + 0.5 * np.array([1, 0, 0]), atol=1e-6)
+    np.testing.assert_allclose(rgb[4], 0.5 * np.array(C.UNAFFECTED_RGB) + 0.5 * np.array([1, 0, 0]), atol=1e-6)
 
 
 def test_blend_without_gradations_shows_extent_and_overlap():
@@ -47,7 +47,7 @@ def test_blend_without_gradations_shows_extent_and_overlap():
     rgb = C.blend_colors(w, ["#ff0000", "#0000ff"], gradations=False)
     np.testing.assert_allclose(rgb[0], [1, 0, 0], atol=1e-6)  # any influence: full color
     np.testing.assert_allclose(rgb[1], [0.5, 0, 0.5], atol=1e-6)  # overlap: plain average
-    np.testing.assert_allclose(rgb[2], C.UNAFFECTED, atol=1e-6)  # below the threshold
+    np.testing.assert_allclose(rgb[2], C.UNAFFECTED_RGB, atol=1e-6)  # below the threshold
 
 
 def test_blend_hides_hidden_deformers_and_handles_none():
@@ -55,7 +55,7 @@ def test_blend_hides_hidden_deformers_and_handles_none():
     rgb = C.blend_colors(w, ["#ff0000", "#0000ff"], visible=[False, True])
     np.testing.assert_allclose(rgb[0], [0, 0, 1], atol=1e-6)
     empty = C.blend_colors(np.zeros((3, 0)), [])
-    np.testing.assert_allclose(empty, [C.UNAFFECTED] * 3, atol=1e-6)
+    np.testing.assert_allclose(empty, [C.UNAFFECTED_RGB] * 3, atol=1e-6)
 
 
 def test_hex_colors():

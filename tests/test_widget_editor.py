@@ -70,7 +70,7 @@ def test_accepts_rig_mesh_or_path():
 def test_first_draw_and_status(editor):
     assert editor.draws >= 1 and editor.last_error is None
     rgb = editor.viewport.last_colors
-    np.testing.assert_allclose(rgb, np.tile(C.UNAFFECTED, (editor.mesh.n_vertices, 1)), atol=1e-6)
+    np.testing.assert_allclose(rgb, np.tile(C.UNAFFECTED_RGB, (editor.mesh.n_vertices, 1)), atol=1e-6)
     assert "441 vertices" in editor.status.value and "recompute" in editor.status.value
 
 
@@ -89,11 +89,11 @@ def test_brush_stroke_is_one_undo_step(editor):
     assert not focal & set(np.flatnonzero(d > 0.15 + 1e-9).tolist())
     assert ed.rig.history == ["brush stroke"]
     rgb = ed.viewport.last_colors
-    np.testing.assert_allclose(rgb[list(focal)], np.tile(C.FOCAL, (len(focal), 1)), atol=1e-6)
+    np.testing.assert_allclose(rgb[list(focal)], np.tile(C.FOCAL_RGB, (len(focal), 1)), atol=1e-6)
     ed.undo()
     assert len(ed.rig["d"].focal) == 0
     ed.wait()
-    assert np.allclose(ed.viewport.last_colors, C.UNAFFECTED)
+    assert np.allclose(ed.viewport.last_colors, C.UNAFFECTED_RGB)
     ed.redo()
     assert set(ed.rig["d"].focal.tolist()) == focal
 
@@ -205,13 +205,13 @@ def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
     ed.wait()
     rgb = ed.viewport.last_colors
     assert ed.last_error is None
-    np.testing.assert_allclose(rgb[220], C.FOCAL, atol=1e-6)
+    np.testing.assert_allclose(rgb[220], C.FOCAL_RGB, atol=1e-6)
     # nothing is unaffected: the engine infers the edge from the falloff vertices farthest from
     # the focal one, and the regions view shows that stand-in
     d = np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1)
     far = int(np.argmax(d))
-    np.testing.assert_allclose(rgb[far], C.UNAFFECTED_INFERRED, atol=1e-6)
-    assert np.sum(np.all(np.isclose(rgb, C.FALLOFF, atol=1e-6), axis=1)) > 0.8 * ed.mesh.n_vertices
+    np.testing.assert_allclose(rgb[far], C.UNAFFECTED_INFERRED_RGB, atol=1e-6)
+    assert np.sum(np.all(np.isclose(rgb, C.FALLOFF_RGB, atol=1e-6), axis=1)) > 0.8 * ed.mesh.n_vertices
     ed.undo()
     assert ed.rig["d"].warp.kind == "custom" and ed.curve.warp() == ed.rig["d"].warp
 

@@ -12,17 +12,16 @@ import numpy as np
 from falloff.engine.palette import hex_to_rgb as engine_hex_to_rgb
 
 #: Color of vertices no deformer touches (a light clay gray).
-UNAFFECTED = (0.80, 0.80, 0.78)
+UNAFFECTED_RGB = (0.80, 0.80, 0.78)
 #: Region colors (the patent's display: focal in one color, falloff in another).
-FOCAL = (0.86, 0.20, 0.16)
-FALLOFF = (0.98, 0.72, 0.22)
+FOCAL_RGB = (0.86, 0.20, 0.16)
+FALLOFF_RGB = (0.98, 0.72, 0.22)
 #: Stand-ins the engine inferred for a region the user did not paint (DESIGN.md: missing regions).
-FOCAL_INFERRED = (0.97, 0.58, 0.52)
-UNAFFECTED_INFERRED = (0.62, 0.60, 0.52)
-#: Selection preview (a stroke in progress) and the "weights" ramp ends (0 lightest, 1 darkest).
-PREVIEW = (0.20, 0.55, 0.95)
+FOCAL_INFERRED_RGB = (0.97, 0.58, 0.52)
+UNAFFECTED_INFERRED_RGB = (0.62, 0.60, 0.52)
 #: Vertices with a weight correction (an offset or override) in the weights display: a teal tint.
 CORRECTED = (0.05, 0.62, 0.56)
+#: The "weights" ramp ends (0 lightest, 1 darkest).
 LIGHT = (0.96, 0.96, 0.95)
 DARK = (0.08, 0.08, 0.10)
 
@@ -48,45 +47,45 @@ def regions_colors(
     n: int,
     focal: np.ndarray,
     falloff: np.ndarray,
-    preview: np.ndarray | None = None,
     *,
     inferred_focal: np.ndarray | None = None,
     inferred_unaffected: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Focal vertices in :data:`FOCAL`, falloff in :data:`FALLOFF`, the rest :data:`UNAFFECTED`.
+    """Focal vertices in :data:`FOCAL_RGB`, falloff in :data:`FALLOFF_RGB`, the rest :data:`UNAFFECTED_RGB`.
 
     ``inferred_focal`` / ``inferred_unaffected`` (falloff vertices standing in for a region that
-    was not painted) get :data:`FOCAL_INFERRED` / :data:`UNAFFECTED_INFERRED`. ``preview`` (a
-    selection being drawn) is tinted :data:`PREVIEW` on top.
+    was not painted) get :data:`FOCAL_INFERRED_RGB` / :data:`UNAFFECTED_INFERRED_RGB`.
+
+    Returns
+    -------
+    (n, 3) float32
     """
     out = np.empty((n, 3), dtype=np.float32)
-    out[:] = UNAFFECTED
-    out[np.asarray(falloff, dtype=bool)] = FALLOFF
+    out[:] = UNAFFECTED_RGB
+    out[np.asarray(falloff, dtype=bool)] = FALLOFF_RGB
     if inferred_unaffected is not None:
-        out[np.asarray(inferred_unaffected, dtype=bool)] = UNAFFECTED_INFERRED
+        out[np.asarray(inferred_unaffected, dtype=bool)] = UNAFFECTED_INFERRED_RGB
     if inferred_focal is not None:
-        out[np.asarray(inferred_focal, dtype=bool)] = FOCAL_INFERRED
-    out[np.asarray(focal, dtype=bool)] = FOCAL
-    if preview is not None:
-        p = np.asarray(preview, dtype=bool)
-        out[p] = 0.35 * out[p] + 0.65 * np.asarray(PREVIEW, dtype=np.float32)
+        out[np.asarray(inferred_focal, dtype=bool)] = FOCAL_INFERRED_RGB
+    out[np.asarray(focal, dtype=bool)] = FOCAL_RGB
     return out
 
 
-def weights_colors(w: np.ndarray, preview: np.ndarray | None = None, corrected: np.ndarray | None = None) -> np.ndarray:
+def weights_colors(w: np.ndarray, corrected: np.ndarray | None = None) -> np.ndarray:
     """Gray ramp: weight 0 lightest (:data:`LIGHT`), weight 1 darkest (:data:`DARK`).
 
     ``corrected`` ((n,) bool) marks vertices with a weight correction: their gray is mixed half
     with :data:`CORRECTED`, so the weight still reads and the corrected area stands out.
+
+    Returns
+    -------
+    (n, 3) float32
     """
     w = np.clip(np.nan_to_num(np.asarray(w, dtype=np.float64), nan=0.0), 0.0, 1.0)[:, None]
     out = ((1.0 - w) * np.asarray(LIGHT) + w * np.asarray(DARK)).astype(np.float32)
     if corrected is not None:
         c = np.asarray(corrected, dtype=bool)
         out[c] = 0.5 * out[c] + 0.5 * np.asarray(CORRECTED, dtype=np.float32)
-    if preview is not None:
-        p = np.asarray(preview, dtype=bool)
-        out[p] = 0.4 * out[p] + 0.6 * np.asarray(PREVIEW, dtype=np.float32)
     return out
 
 
@@ -107,7 +106,7 @@ def blend_colors(
     colors : k colors
         Deformer colors (hex strings or RGB triples).
     gradations : bool
-        True: each deformer's color fades into :data:`UNAFFECTED` with its weight and overlapping
+        True: each deformer's color fades into :data:`UNAFFECTED_RGB` with its weight and overlapping
         deformers mix in proportion to their weights. False: every vertex a deformer touches
         (weight > ``threshold``) gets its full color, overlaps get the plain average, so the
         extent of each influence and where influences overlap read at a glance.
@@ -118,7 +117,7 @@ def blend_colors(
     if w.ndim == 1:
         w = w[:, None]
     n, k = w.shape
-    base = np.asarray(UNAFFECTED, dtype=np.float64)
+    base = np.asarray(UNAFFECTED_RGB, dtype=np.float64)
     out = np.empty((n, 3), dtype=np.float64)
     out[:] = base
     if k == 0:
@@ -154,11 +153,11 @@ def legend_html(display: str, names: Sequence[str] = (), colors: Sequence[str] =
     if display == "regions":
         return "".join(
             [
-                _swatch(FOCAL, "focal"),
-                _swatch(FALLOFF, "falloff"),
-                _swatch(UNAFFECTED, "unaffected"),
-                _swatch(FOCAL_INFERRED, "inferred focal"),
-                _swatch(UNAFFECTED_INFERRED, "inferred edge"),
+                _swatch(FOCAL_RGB, "focal"),
+                _swatch(FALLOFF_RGB, "falloff"),
+                _swatch(UNAFFECTED_RGB, "unaffected"),
+                _swatch(FOCAL_INFERRED_RGB, "inferred focal"),
+                _swatch(UNAFFECTED_INFERRED_RGB, "inferred edge"),
             ]
         )
     if display == "weights":

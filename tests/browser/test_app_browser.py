@@ -27,7 +27,7 @@ from .labpage import changed_pixels, count_foreground, count_hue
 
 pytestmark = pytest.mark.browser
 
-FOCAL_HUE = 6.0  # widget.colors.FOCAL
+FOCAL_HUE = 6.0  # widget.colors.FOCAL_RGB
 BACKGROUND = (0xEE, 0xF0, 0xF3)  # widget.viewport.BACKGROUND
 
 

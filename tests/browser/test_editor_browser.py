@@ -19,7 +19,7 @@ from .labpage import LabPage, changed_pixels, count_dark, count_foreground, coun
 pytestmark = pytest.mark.browser
 
 NOTEBOOK = "editor_homer.ipynb"
-FOCAL_HUE, FALLOFF_HUE = 6.0, 40.0  # widget.colors.FOCAL / FALLOFF
+FOCAL_HUE, FALLOFF_HUE = 6.0, 40.0  # widget.colors.FOCAL_RGB / FALLOFF_RGB
 
 
 @pytest.fixture(scope="module")

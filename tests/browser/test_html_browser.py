@@ -91,7 +91,7 @@ def test_regions_in_the_editor_colours(page):
     page.get_by_label("Regions", exact=True).check()
     img = shot(page, "regions")
     total = img.size[0] * img.size[1]
-    focal, falloff, unaffected = (near_color(img, c) for c in (C.FOCAL, C.FALLOFF, C.UNAFFECTED))
+    focal, falloff, unaffected = (near_color(img, c) for c in (C.FOCAL_RGB, C.FALLOFF_RGB, C.UNAFFECTED_RGB))
     # the three bands are 0.2, 0.6 and 0.2 of the square: each covers a good share of the canvas
     assert focal > 0.01 * total and unaffected > 0.01 * total, (focal, unaffected)
     assert falloff > 1.5 * max(focal, unaffected), (focal, falloff, unaffected)
