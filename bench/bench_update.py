@@ -87,7 +87,11 @@ def section_edit(mesh, smoke: bool) -> str:
     old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
     old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
     rings = ring_regions(mesh, seed, int(0.05 * mesh.n_vertices))
-    before, *_ = edit_to_weights(old, seed, 0, rings=rings)
+    # interleaved, best median of three each: on a shared machine the load moves between runs
+    before = np.inf
+    for _ in range(3):
+        before = min(before, edit_to_weights(old, seed, 0, rings=rings)[0])
+        ours = min(ours, edit_to_weights(mesh, seed, 0, rings=rings)[0])
     rows = [["falloff (fronts stop at the falloff region)", ours, 1.0],
             ["falloff before issue 11 (fronts that mixed sources)", before, before / ours],
             ["potpourri3d heat, prefactored: both fields", heat_ms, heat_ms / ours]]

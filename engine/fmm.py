@@ -136,10 +136,11 @@ def _enters_face(k, l, qx, qy, x, y):
     v is the origin, w - u = (qx, qy); the face lies on the +y side when ``k == 0``.
     """
     dx = x - l
-    tol = 1e-9 * np.sqrt((dx * dx + y * y) * (qx * qx + qy * qy))
+    # both tests compare cross products (lengths squared): a scale-free slack for rounding
+    tol = 1e-9 * (dx * dx + y * y + qx * qx + qy * qy + l * l)
     if k == 0:
-        return qx * y - qy * dx >= -tol and y * l >= -tol * l
-    return -l * y >= -tol * l and dx * qy - y * qx >= -tol
+        return qx * y - qy * dx >= -tol and y * l >= -tol
+    return -l * y >= -tol and dx * qy - y * qx >= -tol
 
 
 @njit(cache=True, inline="always")
