@@ -75,13 +75,13 @@ def _heat(mesh, sources: np.ndarray) -> np.ndarray | None:
 
 def _regions(mesh, rng, count: int):
     from falloff.engine import distance_field
-    from falloff.engine.regions import _boundary
+    from falloff.engine.regions import boundary_mask
 
     out = []
     for _ in range(count):
         d = distance_field(mesh, [int(rng.integers(mesh.n_vertices))], "edges")
         inside = d < np.quantile(d[np.isfinite(d)], rng.uniform(0.02, 0.1))
-        out.append(np.flatnonzero(_boundary(mesh, inside, ~inside)))
+        out.append(np.flatnonzero(boundary_mask(mesh, inside, ~inside)))
     out.append(rng.choice(mesh.n_vertices, 6, replace=False))
     out.append(np.union1d(out[0], rng.choice(mesh.n_vertices, 3, replace=False)))
     return out
