@@ -25,7 +25,6 @@ locked deformer's weights (unlock it first), as Maya and Blender do.
 from __future__ import annotations
 
 import os
-from collections import OrderedDict
 from collections.abc import Iterable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -53,6 +52,7 @@ from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
 from .usd import write_usda
 from .warp import Warp
+from .weights import WeightsCache, laplacian_smooth, shifted_corrections
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
 
@@ -109,14 +109,9 @@ class Rig(History):
         self._entries: list[_Entry] = []
         self._init_history(max_undo)
         self._restoring = False
-        # Weight cache: id(deformer) -> OrderedDict[fingerprint -> (n,) array]; plus last revision seen.
-        self._cache: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
-        self._seen: dict[int, tuple[int, str]] = {}
-        self.stats = {"computed": 0, "reused": 0}
+        #: Each deformer's computed weights (weights.py): recent states and undo-step boundaries.
+        self._weights = WeightsCache(cache_size=4, keep_size=8)
         self._mirrors: dict[tuple, Mirror] = {}
-        self.cache_size = 4  # weight vectors kept per deformer (recent states, for instant undo)
-        self.keep_size = 8  # and the states where undo steps began (a stroke pushes those out of the above)
-        self._kept: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
         with self._paused_history(), self.transaction("init"):  # one capture, not one per add
             for d in deformers:
                 self.add(d)
@@ -540,19 +535,12 @@ class Rig(History):
             raise RegionError("add_weights: deltas must be finite numbers")
         if not len(idx):
             return
-        oi, ov = d.overrides
-        fi, fv = d.offsets
-        has_ovr = np.isin(idx, oi)
+        overrides, offsets = shifted_corrections(d.offsets, d.overrides, idx, dv)
         with self.transaction(f"add weights {d.name}"):
-            if np.any(has_ovr):
-                pos = np.searchsorted(oi, idx[has_ovr])
-                d.set_overrides(idx[has_ovr], np.clip(ov[pos] + dv[has_ovr], 0.0, 1.0))
-            rest = ~has_ovr
-            if np.any(rest):
-                cur = np.zeros(int(rest.sum()))
-                have = np.isin(idx[rest], fi)
-                cur[have] = fv[np.searchsorted(fi, idx[rest][have])]
-                d.set_offsets(idx[rest], cur + dv[rest])
+            if len(overrides[0]):
+                d.set_overrides(*overrides)
+            if len(offsets[0]):
+                d.set_offsets(*offsets)
 
     def smooth_weights(
         self, key: str | int | Deformer, indices: Any, strength: float = 0.5, iterations: int = 1
@@ -570,20 +558,10 @@ class Rig(History):
             raise RegionError(f"smooth strength must lie in [0, 1], got {strength}")
         if int(iterations) < 1 or not len(idx):
             return
-        w = self._weights_of(d).copy()
-        adj = self.mesh.adjacency.tocsr()
-        sub = adj[idx]
-        deg = np.asarray(sub.sum(axis=1)).reshape(-1).astype(np.float64)
-        isolated = deg == 0
-        deg[isolated] = 1.0
-        for _ in range(int(iterations)):
-            mean = (sub @ w) / deg
-            new = (1.0 - s) * w[idx] + s * mean
-            new[isolated] = w[idx][isolated]
-            w[idx] = new
+        new = laplacian_smooth(self.mesh.adjacency, self._weights_of(d), idx, s, int(iterations))
         with self.transaction(f"smooth weights {d.name}"):
             d.clear_offsets(idx)
-            d.set_overrides(idx, np.clip(w[idx], 0.0, 1.0))
+            d.set_overrides(idx, np.clip(new, 0.0, 1.0))
 
     def clear_edits(self, key: str | int | Deformer, indices: Any = None) -> None:
         """Remove explicit weight edits (all, or those of ``indices``)."""
@@ -594,71 +572,48 @@ class Rig(History):
             d.clear_overrides(idx)
 
     # ------------------------------------------------------------------ weights
-    def _lru(self, d: Deformer) -> OrderedDict[str, np.ndarray]:
-        # Keyed by id(d) with d itself held, so the id cannot be reused while the entry lives.
-        entry = self._cache.get(id(d))
-        if entry is None or entry[0] is not d:
-            entry = (d, OrderedDict())
-            self._cache[id(d)] = entry
-            self._seen.pop(id(d), None)
-        return entry[1]
+    @property
+    def stats(self) -> dict[str, int]:
+        """``{"computed": n, "reused": m}``: weight lookups that computed or reused a deformer's weights."""
+        return self._weights.stats
+
+    @property
+    def cache_size(self) -> int:
+        """Weight vectors kept per deformer (its recent states, for instant undo); settable."""
+        return self._weights.cache_size
+
+    @cache_size.setter
+    def cache_size(self, n: int) -> None:
+        self._weights.cache_size = int(n)
+
+    @property
+    def keep_size(self) -> int:
+        """States kept per deformer where undo steps began (a stroke pushes those out of the recent ones)."""
+        return self._weights.keep_size
+
+    @keep_size.setter
+    def keep_size(self, n: int) -> None:
+        self._weights.keep_size = int(n)
 
     def _keep_weights(self, d: Deformer) -> None:
-        """Move ``d``'s current weights (if cached) to the undo-step cache, which keeps step boundaries.
-
-        The plain cache holds the last few states, which a long stroke's dabs push out; this one
-        holds the states where undo steps begin (``keep_size`` of them), so Undo and Redo find them.
-        """
-        seen = self._seen.get(id(d))
-        lru = self._lru(d)
-        if seen is None or seen[0] != d.revision or seen[1] not in lru:
-            return
-        kept = self._kept.setdefault(id(d), (d, OrderedDict()))
-        if kept[0] is not d:
-            kept = self._kept[id(d)] = (d, OrderedDict())
-        kept[1][seen[1]] = lru[seen[1]]
-        kept[1].move_to_end(seen[1])
-        while len(kept[1]) > self.keep_size:
-            kept[1].popitem(last=False)
+        self._weights.keep(d)
 
     def _weights_of(self, d: Deformer) -> np.ndarray:
-        key = id(d)
-        lru = self._lru(d)
-        seen = self._seen.get(key)
-        if seen is not None and seen[0] == d.revision and seen[1] in lru:
-            self.stats["reused"] += 1
-            lru.move_to_end(seen[1])
-            return lru[seen[1]]
-        fp = d.fingerprint()
-        self._seen[key] = (d.revision, fp)
-        kept = self._kept.get(key)
-        if fp not in lru and kept is not None and kept[0] is d and fp in kept[1]:
-            lru[fp] = kept[1][fp]
-            while len(lru) > self.cache_size:
-                lru.popitem(last=False)
-        if fp in lru:
-            self.stats["reused"] += 1
-            lru.move_to_end(fp)
-            return lru[fp]
-        w = np.asarray(d.weights(self.mesh), dtype=np.float64).copy()
-        w.setflags(write=False)
-        self.stats["computed"] += 1
-        lru[fp] = w
-        while len(lru) > self.cache_size:
-            lru.popitem(last=False)
-        return w
+        return self._weights.weights_of(d, self.mesh)
 
     def cache_weights(self, d: Deformer, weights: Any, fingerprint: str | None = None) -> None:
         """Install weights computed elsewhere for ``d`` (a project file, a bake worker).
 
         They are used as long as the deformer's ``fingerprint()`` equals ``fingerprint`` (default:
         its current one), so a later edit recomputes as usual.
+
+        Parameters
+        ----------
+        d : Deformer
+        weights : (n_points,) array_like
+        fingerprint : str, optional
         """
-        w = np.array(weights, dtype=np.float64)
-        if w.shape != (self.mesh.n_vertices,):
-            raise RigError(f"weights for {d.name!r} must have shape ({self.mesh.n_vertices},), got {w.shape}")
-        w.setflags(write=False)
-        self._lru(d)[d.fingerprint() if fingerprint is None else fingerprint] = w
+        self._weights.install(d, weights, self.mesh.n_vertices, fingerprint)
 
     def raw_weights(self) -> np.ndarray:
         """Each deformer's own weights (with edits), not blended: (n_vertices, n_deformers)."""
@@ -672,13 +627,7 @@ class Rig(History):
         live = {id(e.deformer) for e in self._entries}
         for r in self._undo + self._redo:  # kept for undo: removed deformers, earlier states
             live |= {id(x[0]) for x in (*r.struct_before[1], *r.struct_after[1])}
-        for k in list(self._cache):
-            if k not in live:
-                del self._cache[k]
-                self._seen.pop(k, None)
-        for k in list(self._kept):
-            if k not in live:
-                del self._kept[k]
+        self._weights.prune(live)
 
     def weights(self) -> np.ndarray:
         """Blended weights, (n_vertices, n_deformers) float64 (a new array).
