@@ -31,6 +31,10 @@ def main(argv: list[str] | None = None) -> int:
     print(nurbs.stdout, nurbs.stderr, sep="\n")
     if nurbs.returncode:
         return nurbs.returncode
+    rig = subprocess.run([sys.executable, str(HERE / "bench_rig.py"), *flags], capture_output=True, text=True)
+    print(rig.stdout, rig.stderr, sep="\n")
+    if rig.returncode:
+        return rig.returncode
     bake = HERE / "bench_bake.py"
     if bake.exists():
         out = subprocess.run([sys.executable, str(bake), *flags], capture_output=True, text=True)
