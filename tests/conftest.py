@@ -3,6 +3,7 @@
 - ``watchdog``: a hang anywhere (even inside compiled code) ends the run with a traceback instead
   of stalling CI. Use it with ``pytestmark = pytest.mark.usefixtures("watchdog")``; the limit is
   300 s per test unless the test (or its module) is marked ``@pytest.mark.watchdog(seconds)``.
+- ``fig5c_strip``: the patent's FIG. 5C strip as ``(mesh, row)``.
 - ``raises``: ``pytest.raises`` for a :class:`~falloff.engine.errors.FalloffError` subclass whose
   message contains every given word (case-insensitive): the error names its fix.
 """
@@ -14,7 +15,9 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import pytest
-from falloff.engine import FalloffError
+from falloff.engine import FalloffError, Mesh
+
+from .geometry import strip
 
 WATCHDOG_SECONDS = 300.0
 
@@ -44,3 +47,10 @@ def raises() -> Callable[..., object]:
     """``with raises(RegionError, "focal", "paint"):`` (see the module docstring)."""
     return _raises
 
+
+
+@pytest.fixture(scope="module")
+def fig5c_strip():
+    """The patent's FIG. 5C strip: 61 rows of 3 vertices, ``y = row / 60``; returns ``(mesh, row)``."""
+    V, F, _col, row = strip()
+    return Mesh(V, F), row

@@ -17,16 +17,10 @@ from .geometry import MESHES, cylinder_strip, grid, point_to_polyline, strip, th
 METRICS = ("space", "edges", "surface")
 
 
-@pytest.fixture(scope="module")
-def fig5c():
-    V, F, col, row = strip()  # 61 rows: y = row / 60
-    return Mesh(V, F), row
-
-
 @pytest.mark.parametrize("metric", METRICS)
-def test_fig5c_weights_are_the_distance_fraction(fig5c, metric):
-    mesh, row = fig5c
-    d = Deformer("fig5c", focal=row >= 60, falloff=(row > 0) & (row < 60), metric=metric, warp=Warp.linear())
+def test_fig5c_weights_are_the_distance_fraction(fig5c_strip, metric):
+    mesh, row = fig5c_strip
+    d = Deformer("fig5c_strip", focal=row >= 60, falloff=(row > 0) & (row < 60), metric=metric, warp=Warp.linear())
     w = d.weights(mesh)
     # FIG. 5C: a third of the way from the falloff boundary 0.33, half way 0.50, 3/4 of the way 0.75
     assert np.allclose(w[row == 20], 1 / 3)
@@ -36,8 +30,8 @@ def test_fig5c_weights_are_the_distance_fraction(fig5c, metric):
     assert np.allclose(w, row / 60)  # every row: W = D_falloff / (D_focal + D_falloff)
 
 
-def test_evaluation_exposes_the_distances(fig5c):
-    mesh, row = fig5c
+def test_evaluation_exposes_the_distances(fig5c_strip):
+    mesh, row = fig5c_strip
     ev = Deformer("x", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.cubic()).evaluate(mesh)
     i = np.flatnonzero(row == 20)[0]
     assert ev.d_falloff[i] == pytest.approx(20 / 60) and ev.d_focal[i] == pytest.approx(40 / 60)
@@ -128,46 +122,8 @@ def test_thin_disk_surface_wraps_over_the_rim_space_does_not():
     assert w_space[bottom] > 0.8
 
 
-def test_missing_focal_is_inferred_farthest_from_the_falloff_boundary(fig5c):
-    mesh, row = fig5c
-    d = Deformer("nofocal", focal=None, falloff=row > 0, warp=Warp.linear())
-    ev = d.evaluate(mesh)
-    assert ev.regions.inferred_kinds == {"focal"}
-    assert ev.regions.focal_boundary[row == 60].all() and ev.regions.focal_boundary.sum() == 3
-    assert np.allclose(ev.weights, row / 60)  # the same weights as FIG. 5C
-
-
-def test_missing_unaffected_is_inferred_farthest_from_the_focal_region(fig5c):
-    mesh, row = fig5c
-    d = Deformer("nounaffected", focal=row == 60, falloff=row < 60, warp=Warp.linear(), min_weight=0.2)
-    ev = d.evaluate(mesh)
-    assert ev.regions.inferred_kinds == {"unaffected"}
-    assert ev.regions.falloff_boundary[row == 0].all()
-    assert np.allclose(ev.weights[row == 0], 0.2)  # the inferred boundary takes min_weight
-    assert np.allclose(ev.weights, 0.2 + 0.8 * row / 60)
-
-
-def test_neither_region_uses_the_control_position(fig5c):
-    mesh, row = fig5c
-    V = mesh.vertices
-    pos = (0.1, 1.1, 0.0)  # above the middle vertex of the top row
-    d = Deformer("neither", falloff=np.ones(len(V), bool), metric="space", warp=Warp.linear(), position=pos)
-    ev = d.evaluate(mesh)
-    assert ev.regions.inferred_kinds == {"both"}
-    top_mid = np.flatnonzero(np.isclose(V[:, 0], 0.1) & (row == 60))[0]
-    assert ev.regions.focal_boundary.sum() == 1 and ev.regions.focal_boundary[top_mid]
-    # farthest from (0.1, 1) through space: the two bottom corners
-    far = np.flatnonzero(ev.regions.falloff_boundary)
-    assert sorted(map(tuple, V[far][:, :2].round(9).tolist())) == [(0.0, 0.0), (0.2, 0.0)]
-    d_fc = np.linalg.norm(V - V[top_mid], axis=1)
-    d_fo = np.minimum(np.linalg.norm(V - [0, 0, 0], axis=1), np.linalg.norm(V - [0.2, 0, 0], axis=1))
-    assert np.allclose(ev.weights, d_fo / (d_fc + d_fo))
-    with pytest.raises(RegionError, match="control position"):
-        Deformer("lost", falloff=np.ones(len(V), bool)).weights(mesh)
-
-
-def test_limits_rescale_the_falloff_range(fig5c):
-    mesh, row = fig5c
+def test_limits_rescale_the_falloff_range(fig5c_strip):
+    mesh, row = fig5c_strip
     d = Deformer("lim", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.linear(),
                  max_weight=0.8, min_weight=0.2)
     w = d.weights(mesh)
@@ -178,8 +134,8 @@ def test_limits_rescale_the_falloff_range(fig5c):
         d.set_limits(0.3, 0.5)
 
 
-def test_offsets_and_overrides(fig5c):
-    mesh, row = fig5c
+def test_offsets_and_overrides(fig5c_strip):
+    mesh, row = fig5c_strip
     i20 = np.flatnonzero(row == 20)
     d = Deformer("fix", focal=row >= 60, falloff=(row > 0) & (row < 60), warp=Warp.linear())
     d.set_offsets(i20[:1], 0.1)
@@ -194,15 +150,6 @@ def test_offsets_and_overrides(fig5c):
     assert d.weights(mesh)[i20[1]] == pytest.approx(1 / 3)
     with pytest.raises(RegionError, match=r"\[0, 1\]"):
         d.set_overrides([0], [1.5])
-
-
-def test_focal_wins_where_regions_overlap(fig5c):
-    mesh, row = fig5c
-    d = Deformer("overlap", focal=row >= 50, falloff=row > 0, warp=Warp.linear())
-    ev = d.evaluate(mesh)
-    assert not (ev.regions.focal & ev.regions.falloff).any()
-    assert np.allclose(ev.weights[row >= 50], 1.0)
-    assert np.allclose(ev.weights, np.minimum(row / 50, 1.0))
 
 
 def test_disconnected_mesh_weights_are_finite():
@@ -222,8 +169,8 @@ def test_disconnected_mesh_weights_are_finite():
     assert w2[~first].max() == pytest.approx(1.0)
 
 
-def test_region_errors(fig5c):
-    mesh, row = fig5c
+def test_region_errors(fig5c_strip):
+    mesh, row = fig5c_strip
     with pytest.raises(RegionError, match="out of range"):
         Deformer("x", focal=[10_000]).weights(mesh)
     with pytest.raises(RegionError, match="negative"):
@@ -240,13 +187,13 @@ def test_region_errors(fig5c):
         Deformer("x", warp=3)
 
 
-def test_nothing_painted_gives_zero_weights(fig5c):
-    mesh, _ = fig5c
+def test_nothing_painted_gives_zero_weights(fig5c_strip):
+    mesh, _ = fig5c_strip
     assert not Deformer("empty").weights(mesh).any()
 
 
-def test_to_dict_round_trip_and_fingerprint(fig5c):
-    mesh, row = fig5c
+def test_to_dict_round_trip_and_fingerprint(fig5c_strip):
+    mesh, row = fig5c_strip
     d = Deformer("brow", focal=row >= 55, falloff=(row > 10) & (row < 55), metric="edges",
                  warp=Warp.custom([(0, 0), (0.4, 0.2), (1, 1)]), max_weight=0.9, min_weight=0.1,
                  offsets={3: 0.05}, overrides={4: 0.5}, position=(0, 1, 0))
@@ -258,8 +205,8 @@ def test_to_dict_round_trip_and_fingerprint(fig5c):
     assert d.revision > rev and d.fingerprint() != back.fingerprint()
 
 
-def test_warp_change_reuses_the_distances(fig5c, monkeypatch):
-    mesh, row = fig5c
+def test_warp_change_reuses_the_distances(fig5c_strip, monkeypatch):
+    mesh, row = fig5c_strip
     d = Deformer("cache", focal=row >= 60, falloff=(row > 0) & (row < 60))
     d.weights(mesh)
     import falloff.engine.deformer as mod

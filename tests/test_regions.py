@@ -1,0 +1,70 @@
+"""engine/regions.py: focal, falloff and unaffected regions, and the inference of missing ones
+(claims 11-13), on the FIG. 5C strip where every expected weight is a row fraction."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
+from falloff.engine.regions import boundary_mask
+
+from .geometry import strip
+
+
+def test_boundaries_are_the_vertices_next_to_the_other_region():
+    V, F, col, row = strip()
+    mesh = Mesh(V, F)
+    top, rest = row == 60, row < 60
+    b = boundary_mask(mesh, top, rest)
+    assert b.dtype == bool and b.shape == (mesh.n_vertices,)
+    assert b[top].all() and not b[rest].any()  # every top-row vertex touches row 59, nothing else counts
+    reg = resolve_regions(mesh, top, (row > 0) & (row < 60), metric="edges")
+    assert (reg.focal_boundary == top).all()
+    assert (reg.falloff_boundary == (row == 0)).all() and reg.inferred == {}
+
+
+def test_missing_focal_is_inferred_farthest_from_the_falloff_boundary(fig5c_strip):
+    mesh, row = fig5c_strip
+    d = Deformer("nofocal", focal=None, falloff=row > 0, warp=Warp.linear())
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"focal"}
+    assert ev.regions.focal_boundary[row == 60].all() and ev.regions.focal_boundary.sum() == 3
+    assert np.allclose(ev.weights, row / 60)  # the same weights as FIG. 5C
+
+
+def test_missing_unaffected_is_inferred_farthest_from_the_focal_region(fig5c_strip):
+    mesh, row = fig5c_strip
+    d = Deformer("nounaffected", focal=row == 60, falloff=row < 60, warp=Warp.linear(), min_weight=0.2)
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"unaffected"}
+    assert ev.regions.falloff_boundary[row == 0].all()
+    assert np.allclose(ev.weights[row == 0], 0.2)  # the inferred boundary takes min_weight
+    assert np.allclose(ev.weights, 0.2 + 0.8 * row / 60)
+
+
+def test_neither_region_uses_the_control_position(fig5c_strip):
+    mesh, row = fig5c_strip
+    V = mesh.vertices
+    pos = (0.1, 1.1, 0.0)  # above the middle vertex of the top row
+    d = Deformer("neither", falloff=np.ones(len(V), bool), metric="space", warp=Warp.linear(), position=pos)
+    ev = d.evaluate(mesh)
+    assert ev.regions.inferred_kinds == {"both"}
+    top_mid = np.flatnonzero(np.isclose(V[:, 0], 0.1) & (row == 60))[0]
+    assert ev.regions.focal_boundary.sum() == 1 and ev.regions.focal_boundary[top_mid]
+    # farthest from (0.1, 1) through space: the two bottom corners
+    far = np.flatnonzero(ev.regions.falloff_boundary)
+    assert sorted(map(tuple, V[far][:, :2].round(9).tolist())) == [(0.0, 0.0), (0.2, 0.0)]
+    d_fc = np.linalg.norm(V - V[top_mid], axis=1)
+    d_fo = np.minimum(np.linalg.norm(V - [0, 0, 0], axis=1), np.linalg.norm(V - [0.2, 0, 0], axis=1))
+    assert np.allclose(ev.weights, d_fo / (d_fc + d_fo))
+    with pytest.raises(RegionError, match="control position"):
+        Deformer("lost", falloff=np.ones(len(V), bool)).weights(mesh)
+
+
+def test_focal_wins_where_regions_overlap(fig5c_strip):
+    mesh, row = fig5c_strip
+    d = Deformer("overlap", focal=row >= 50, falloff=row > 0, warp=Warp.linear())
+    ev = d.evaluate(mesh)
+    assert not (ev.regions.focal & ev.regions.falloff).any()
+    assert np.allclose(ev.weights[row >= 50], 1.0)
+    assert np.allclose(ev.weights, np.minimum(row / 50, 1.0))
