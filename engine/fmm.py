@@ -249,7 +249,7 @@ def _polar(ra, pa, thu, wr):
     if ra == 0.0:
         return True, 0.0, 0.0
     da = _branch(pa - thu, wr)
-    if abs(da) >= _PI:
+    if abs(da) > _PI * (1.0 + 1e-12):  # exactly behind v (collinear) is still in the fan
         return False, 0.0, 0.0
     return True, ra * np.cos(da), ra * np.sin(da)
 
