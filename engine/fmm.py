@@ -205,12 +205,13 @@ def _edge_length(ptr, other, ln, a, b):
 @njit(cache=True, inline="always")
 def _better(cand, cex, csid, best, bex, bsid):
     """Does a candidate beat the best so far? Shorter wins; on a tie (to rounding) a fixed
-    preference, not the order of evaluation: an exact feature, then the lower feature id."""
+    preference, not the order of evaluation: an exact feature, then the higher feature id (a
+    polyline segment before a point: it still knows the boundary where its end stops being nearest)."""
     if cand < best * (1.0 - 1e-12):
         return True
     if cand > best * (1.0 + 1e-12):
         return False
-    return (cex and not bex) or (cex == bex and csid < bsid)
+    return (cex and not bex) or (cex == bex and csid > bsid)
 
 
 @njit(cache=True, inline="always")
@@ -436,9 +437,9 @@ def _march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sourc
                     reopened = True
                 elif best < dist[u] * (1.0 - 1e-12):
                     touched, n_touched = _touch(touched, n_touched, state, u)
-                elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid < sid[u]))):
+                elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid > sid[u]))):
                     # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
-                    # feature: exact first, then the lower id. So a mesh scaled by 1e6 gives the same.
+                    # feature (as in _better). So a mesh scaled by 1e6 gives the same.
                     continue
                 dist[u] = best
                 off[u] = boff

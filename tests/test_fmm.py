@@ -173,3 +173,17 @@ def test_one_point_source_against_exact_geodesics(name):
     d = distance_field(mesh, src, "surface")
     ok = np.isfinite(exact) & (exact > 0)
     assert np.mean(np.abs(d[ok] - exact[ok]) / exact[ok]) <= ONE[name]
+
+
+@pytest.mark.parametrize("radius", [0.12, 0.23])
+def test_a_round_region_on_a_flat_grid_is_the_straight_line_to_its_boundary(radius):
+    # A bent boundary polyline (a painted disk's boundary) on a flat grid: its segments, its
+    # corners and the fronts from both meet exactly where the straight line says. Known gap
+    # (docs/DISTANCES.md): at radius 0.31, 2 of 441 vertices at the disk's centre, where fronts
+    # from all round the boundary meet, come out 1% long.
+    V, F, _, _ = grid(21, 21)
+    mesh = Mesh(V, F)
+    inside = np.linalg.norm(V[:, :2] - [0.47, 0.52], axis=1) < radius
+    src = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+    np.testing.assert_allclose(distance_field(mesh, src, "surface"), distance_field(mesh, src, "space"),
+                               rtol=1e-6, atol=1e-12)
