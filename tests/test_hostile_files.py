@@ -50,15 +50,34 @@ def deadline(seconds: float = 20.0):
 
 
 def child(code: str, *args: str, timeout: float = 120.0) -> dict:
-    """Run ``code`` in a fresh interpreter; it prints one JSON line. Adds ``peak_mb`` (its max RSS)."""
+    """Run ``code`` in a fresh interpreter; it prints one JSON line.
+
+    The code may call ``_reset_peak()`` once its baseline is in memory (imports, a sound file
+    opened). The result gains ``base_mb`` (resident memory at that call), ``peak_mb`` (the
+    highest resident memory after it, Linux's VmHWM reset through ``/proc/self/clear_refs``) and
+    ``grew_mb``, their difference: what the hostile part alone allocated. Measuring growth, not
+    the whole process, keeps the bound independent of how large the baseline happens to be.
+    """
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
+    head = (
+        "def _status_mb(field):\n"
+        "    for line in open('/proc/self/status'):\n"
+        "        if line.startswith(field + ':'):\n"
+        "            return int(line.split()[1]) / 1024\n"
+        "def _reset_peak():\n"
+        "    global _base_mb\n"
+        "    with open('/proc/self/clear_refs', 'w') as fh:\n"
+        "        fh.write('5')\n"
+        "    _base_mb = _status_mb('VmRSS')\n"
+        "_base_mb = 0.0\n"
+    )
     tail = (
-        "\nimport resource as _r\n_out['peak_mb'] = _r.getrusage(_r.RUSAGE_SELF).ru_maxrss / 1024\n"
-        "print(json.dumps(_out))\n"
+        "\n_out['peak_mb'] = _status_mb('VmHWM')\n_out['base_mb'] = _base_mb\n"
+        "_out['grew_mb'] = _out['peak_mb'] - _base_mb\nprint(json.dumps(_out))\n"
     )
     out = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code) + tail, *args],
+        [sys.executable, "-c", head + textwrap.dedent(code) + tail, *args],
         capture_output=True,
         text=True,
         timeout=timeout,
@@ -101,6 +120,7 @@ def test_schema_bombs_allocate_nothing(tmp_path):
         import json, sys
         from falloff.engine import Rig, ProjectFileError
         Rig.open(sys.argv[1])
+        _reset_peak()
         _out = {}
         for p in sys.argv[2:]:
             try:
@@ -113,7 +133,8 @@ def test_schema_bombs_allocate_nothing(tmp_path):
         *bombs,
     )
     assert [res[b] for b in bombs] == ["refused", "refused"]
-    assert res["peak_mb"] < 900  # a 1 GB zeroblob (or 9e8 per row) was never built
+    # a 1 GB zeroblob (or 9e8 per row) was never built: opening both bombs adds next to nothing
+    assert res["grew_mb"] < 150, res
 
 
 def test_a_value_can_never_be_longer_than_the_file(tmp_path):
@@ -375,6 +396,7 @@ def test_declared_size_bombs_fail_before_allocating(tmp_path):
         import json, sys
         from falloff.engine import Mesh, export
         from falloff.engine.errors import FalloffError
+        _reset_peak()
         _out = {}
         for p in sys.argv[1:]:
             try:
@@ -393,7 +415,7 @@ def test_declared_size_bombs_fail_before_allocating(tmp_path):
     )
     for f in files:
         assert res[str(f)].split(":")[0] in ("ExportError", "MeshFileError", "ProjectFileError"), res[str(f)]
-    assert res["peak_mb"] < 900
+    assert res["grew_mb"] < 150, res  # the bombs declared 6.3 GB, 30 GiB and more
 
 
 def test_npz_vertex_count_is_checked_before_reading(tmp_path):
