@@ -33,19 +33,11 @@ def save_rig(
     lock_timeout: float = 30.0,
     _before_replace: Any = None,
 ) -> None:
-    """Write ``rig`` to an SQLite project file, atomically (:func:`falloff.engine.project.write_record`).
+    """Write ``rig`` to an SQLite project file, atomically: ``write_record(rig.to_record(), path, ...)``.
 
-    Parameters
-    ----------
-    rig : Rig
-    path : path
-        The project file (conventionally ``.falloff``).
-    overwrite : bool
-        An existing file that is not a falloff project, or is from a newer schema, or is
-        read-only, is refused (nothing is lost) unless this is True. Older falloff projects are
-        always replaced. A symlink is written through: its target is replaced, the link stays.
-    lock_timeout : float
-        Seconds to wait for another process saving the same file.
+    Parameters and errors are those of :func:`falloff.engine.project.write_record`: ``overwrite``
+    (replace a file that is not an older-or-equal falloff project, or is read-only) and
+    ``lock_timeout`` (seconds to wait for another process saving the same file).
 
     Raises
     ------
