@@ -359,10 +359,6 @@ def content_key(rig: Rig, formats: Sequence[str], target_digest: str | None = No
 # ----------------------------------------------------------------------------- outputs
 
 
-def _atomic_bytes(path: str, data: bytes) -> None:
-    atomic_write(path, data, ExportError)
-
-
 _MAX_MANIFEST = 1 << 26  # bytes
 
 
@@ -415,7 +411,7 @@ def _write_manifest(item: BakeItem, key: str, rig: Rig, seconds: float) -> None:
         "baked_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
     }
     os.makedirs(os.path.dirname(item.manifest), exist_ok=True)
-    _atomic_bytes(item.manifest, (json.dumps(doc, indent=1) + "\n").encode())
+    atomic_write(item.manifest, (json.dumps(doc, indent=1) + "\n").encode(), ExportError)
 
 
 STALE_TEMP_SECONDS = 3600.0
@@ -582,7 +578,7 @@ def _stage(item: BakeItem, rig: Rig, key: str) -> str:
     }
     buf = io.BytesIO()
     np.savez(buf, vertices=rig.mesh.vertices, faces=rig.mesh.faces, spec=np.array(json.dumps(spec)))
-    _atomic_bytes(path, buf.getvalue())
+    atomic_write(path, buf.getvalue(), ExportError)
     return path
 
 

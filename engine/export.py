@@ -64,10 +64,6 @@ _SPARSE_BYTES = 64 << 20  # a matrix sized only by a sparse file's largest index
 # ------------------------------------------------------------------------------- helpers
 
 
-def _atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
-    atomic_write(path, data, ExportError)
-
-
 def _check_cells(n: int, k: int, path: str) -> None:
     """Refuse a weight matrix too large to allocate (a declared size is never trusted blindly)."""
     if n * k > _MAX_CELLS:
@@ -152,7 +148,7 @@ def write_npz(path: str | os.PathLike[str], weights: Any, names: Sequence[str], 
         version=np.array(JSON_VERSION),
         blend=np.array(str(blend)),
     )
-    _atomic_write(path, buf.getvalue())
+    atomic_write(path, buf.getvalue(), ExportError)
 
 
 def _check_npz_sizes(buf: Any, p: str, n_vertices: int | None) -> None:
@@ -240,7 +236,7 @@ def write_json(path: str | os.PathLike[str], weights: Any, names: Sequence[str],
         "deformers": nm,
         "weights": {n: w[:, j].tolist() for j, n in enumerate(nm)},
     }
-    _atomic_write(path, json.dumps(doc, separators=(",", ":")).encode("utf-8"))
+    atomic_write(path, json.dumps(doc, separators=(",", ":")).encode("utf-8"), ExportError)
 
 
 def read_json(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> tuple[np.ndarray, list[str]]:
@@ -352,7 +348,7 @@ def write_maya(
         lines.extend(f'    <point index="{i}" value="{x!r}"/>' for i, x in points)
         lines.append("  </weights>")
     lines.append("</deformerWeight>\n")
-    _atomic_write(path, "\n".join(lines).encode("utf-8"))
+    atomic_write(path, "\n".join(lines).encode("utf-8"), ExportError)
 
 
 # Characters XML 1.0 cannot hold at all, not even as references (C0 controls but tab, newline,
@@ -659,7 +655,7 @@ def write_gltf(
     else:
         gltf.buffers[0].uri = "data:application/octet-stream;base64," + base64.b64encode(blob).decode("ascii")
         data = gltf.to_json().encode("utf-8")
-    _atomic_write(p, data)
+    atomic_write(p, data, ExportError)
 
 
 def _decompose(m: np.ndarray, pivot: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -26,8 +26,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._files import atomic_write
 from .errors import ExportError
-from .export import _atomic_write
 
 if TYPE_CHECKING:  # the Rig imports this module
     from .rig import Rig
@@ -184,4 +184,4 @@ def write_html(path: str | os.PathLike[str], rig: Rig, *, title: str | None = No
     """
     if os.path.isdir(os.fspath(path)):
         raise ExportError(f"{os.fspath(path)} is a folder; give a file name such as rig.html")
-    _atomic_write(path, render_html(rig, title=title).encode("utf-8"))
+    atomic_write(path, render_html(rig, title=title).encode("utf-8"), ExportError)
