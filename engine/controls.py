@@ -21,7 +21,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -468,7 +468,45 @@ def closest_points_on_polyline(points: Any, polyline: Any) -> tuple[np.ndarray, 
     return seg, tt
 
 
-class CurveControl(Control):
+class _MovedPoints(Control):
+    """A control given by rest points and their moved copy (a wire's polyline, a patch's vertices).
+
+    Subclasses set ``_rest`` (the name of the rest-points attribute) and ``_what`` (how messages
+    name the moved points).
+    """
+
+    _rest = ""
+    _what = ""
+
+    @property
+    def deformed(self) -> np.ndarray:
+        """The moved points, (k, 3) (a copy; assign to change them)."""
+        return self._deformed.copy()
+
+    @deformed.setter
+    def deformed(self, value: Any) -> None:
+        rest = getattr(self, self._rest)
+        d = _as_points(value, f"deformed {self._what}")
+        if d.shape != rest.shape:
+            raise ControlError(f"deformed {self._what} must have shape {rest.shape}, got {d.shape}")
+        self._deformed = d.copy()
+
+    def translate(self, offset: Any) -> Self:
+        """Move all the moved points by ``offset`` (3,); returns ``self``."""
+        self._deformed = self._deformed + _as_vec3(offset, "translation")
+        return self
+
+    def reset(self) -> Self:
+        """Put the moved points back at rest; returns ``self``."""
+        self._deformed = getattr(self, self._rest).copy()
+        return self
+
+    def is_identity(self) -> bool:
+        """True when the moved points equal the rest points."""
+        return bool(np.array_equal(self._deformed, getattr(self, self._rest)))
+
+
+class CurveControl(_MovedPoints):
     """A wire-like control: each point follows the displacement of its closest rest-curve point.
 
     The closest point on the rest polyline (segment s, parameter t) is found for each point; the
@@ -484,6 +522,8 @@ class CurveControl(Control):
     """
 
     kind = "curve"
+    _rest = "rest"
+    _what = "polyline"
 
     def __init__(self, rest: Any, deformed: Any = None) -> None:
         r = _as_points(rest, "rest polyline")
@@ -491,18 +531,6 @@ class CurveControl(Control):
             raise ControlError(f"a curve control needs at least 2 points, got {len(r)}")
         self.rest = r
         self.deformed = r.copy() if deformed is None else deformed
-
-    @property
-    def deformed(self) -> np.ndarray:
-        """The moved polyline, (k, 3) (a copy; assign to change it)."""
-        return self._deformed.copy()
-
-    @deformed.setter
-    def deformed(self, value: Any) -> None:
-        d = _as_points(value, "deformed polyline")
-        if d.shape != self.rest.shape:
-            raise ControlError(f"deformed polyline must have shape {self.rest.shape}, got {d.shape}")
-        self._deformed = d.copy()
 
     @property
     def position(self) -> np.ndarray:
@@ -516,20 +544,6 @@ class CurveControl(Control):
         s = int(np.clip(np.searchsorted(cum, half, side="right") - 1, 0, len(seg) - 1))
         t = (half - cum[s]) / seg[s] if seg[s] > 0 else 0.0
         return self.rest[s] + t * (self.rest[s + 1] - self.rest[s])
-
-    def translate(self, offset: Any) -> CurveControl:
-        """Move the whole deformed curve by ``offset``; returns self."""
-        self._deformed = self._deformed + _as_vec3(offset, "translation")
-        return self
-
-    def reset(self) -> CurveControl:
-        """Put the deformed polyline back at rest; returns ``self``."""
-        self._deformed = self.rest.copy()
-        return self
-
-    def is_identity(self) -> bool:
-        """True when the deformed polyline equals the rest polyline."""
-        return bool(np.array_equal(self._deformed, self.rest))
 
     def deform(self, points: Any) -> np.ndarray:
         """Move ``points`` (n, 3) with the closest point of the rest polyline (a wire deformer).
@@ -690,7 +704,7 @@ def _closest_on_triangle(q, a, b, c):
     return np.clip(v, 0.0, 1.0), np.clip(w, 0.0, 1.0)
 
 
-class SurfaceControl(Control):
+class SurfaceControl(_MovedPoints):
     """Points follow the displacement of their closest point on a control surface (a patch mesh).
 
     The closest point on the rest patch (triangle f, barycentric b) is found for each point; the
@@ -707,6 +721,8 @@ class SurfaceControl(Control):
     """
 
     kind = "surface"
+    _rest = "vertices"
+    _what = "patch vertices"
 
     def __init__(self, vertices: Any, faces: Any, deformed: Any = None) -> None:
         v = _as_points(vertices, "patch vertices")
@@ -729,18 +745,6 @@ class SurfaceControl(Control):
         self.deformed = v.copy() if deformed is None else deformed
 
     @property
-    def deformed(self) -> np.ndarray:
-        """The moved patch vertices, (k, 3) (a copy; assign to change them)."""
-        return self._deformed.copy()
-
-    @deformed.setter
-    def deformed(self, value: Any) -> None:
-        d = _as_points(value, "deformed patch vertices")
-        if d.shape != self.vertices.shape:
-            raise ControlError(f"deformed patch must have shape {self.vertices.shape}, got {d.shape}")
-        self._deformed = d.copy()
-
-    @property
     def position(self) -> np.ndarray:
         """The area-weighted centroid of the rest patch, (3,) float64."""
         tri = self.vertices[self.faces]
@@ -749,20 +753,6 @@ class SurfaceControl(Control):
         if float(area.sum()) == 0.0:
             return self.vertices[np.unique(self.faces)].mean(axis=0)
         return (centers * area[:, None]).sum(axis=0) / area.sum()
-
-    def translate(self, offset: Any) -> SurfaceControl:
-        """Move the whole deformed patch by ``offset``; returns self."""
-        self._deformed = self._deformed + _as_vec3(offset, "translation")
-        return self
-
-    def reset(self) -> SurfaceControl:
-        """Put the deformed patch back at rest; returns ``self``."""
-        self._deformed = self.vertices.copy()
-        return self
-
-    def is_identity(self) -> bool:
-        """True when the deformed patch equals the rest patch."""
-        return bool(np.array_equal(self._deformed, self.vertices))
 
     def deform(self, points: Any) -> np.ndarray:
         """Move ``points`` (n, 3) with the closest point of the rest patch (barycentric displacement).
