@@ -21,7 +21,7 @@ PACKAGES = {"falloff.engine": ROOT / "engine", "falloff.widget": ROOT / "widget"
 # Imports allowed inside a function: (importing module, imported module) -> why.
 LAZY_OK = {
     ("falloff.engine.mesh", "open3d"): "optional at import time: open3d takes ~1 s and prints a banner",
-    ("falloff.engine.bake", "distributed"): "optional: the [bake] extra",
+    ("falloff.engine.bake.runners", "distributed"): "optional: the [bake] extra",
     ("falloff.engine.rhino", "rhino3dm"): "optional: the [nurbs] extra",
     ("falloff.engine.cli", "falloff.widget.serve"): "the `falloff app` command only: Jupyter is the [lab] extra",
 }
