@@ -368,7 +368,7 @@ def test_large_point_sets_are_processed_in_blocks_correctly():
 
 
 def test_tree_narrowed_search_equals_brute_force(monkeypatch):
-    import falloff.engine.controls as C
+    import falloff.engine.controls.surface as C  # where the surface search reads its threshold
 
     tri = RNG.uniform(-1, 1, size=(40, 3, 3))
     pts = np.random.default_rng(2).uniform(-3, 3, size=(3000, 3))

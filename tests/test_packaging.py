@@ -3,23 +3,41 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
 import venv
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
+    # Built from a copy of what the wheel is made of, so no build/ folder of an earlier build leaks in.
+    src = tmp_path / "src"
+    junk = shutil.ignore_patterns("__pycache__", "*.pyc")
+    for folder in ("engine", "widget"):
+        shutil.copytree(ROOT / folder, src / folder, ignore=junk)
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(ROOT / name, src / name)
     dist = tmp_path / "dist"
     subprocess.run(
-        [sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", str(dist), str(ROOT)],
+        [sys.executable, "-m", "build", "--wheel", "--no-isolation", "--outdir", str(dist), str(src)],
         check=True, capture_output=True, text=True,
     )
     wheels = list(dist.glob("falloff-*.whl"))
     assert len(wheels) == 1
+    # Every source module ships, and nothing else: a subpackage missing from pyproject's list fails.
+    with zipfile.ZipFile(wheels[0]) as z:
+        shipped = {n for n in z.namelist() if n.endswith(".py")}
+    source = {
+        f"falloff/{folder}/{p.relative_to(ROOT / folder).as_posix()}"
+        for folder in ("engine", "widget")
+        for p in (ROOT / folder).rglob("*.py")
+    }
+    assert shipped == source
     env_dir = tmp_path / "venv"
     venv.create(env_dir, with_pip=True)
     py = env_dir / "bin" / "python"

@@ -141,9 +141,12 @@ def test_stale_weights_are_recomputed(saved, tmp_path):
 
 
 def test_no_pickle_in_the_engine_files():
-    for name in ("store.py", "export.py", "rig.py", "controls.py", "blend.py"):
-        src = (REPO / "engine" / name).read_text()
-        assert "import pickle" not in src and "allow_pickle=True" not in src
+    files = sorted((REPO / "engine").rglob("*.py"))
+    names = {p.relative_to(REPO / "engine").as_posix() for p in files}
+    assert {"store.py", "export.py", "rig.py", "controls/__init__.py", "bake/item.py", "blend.py"} <= names
+    for path in files:
+        src = path.read_text(encoding="utf-8")
+        assert "import pickle" not in src and "allow_pickle=True" not in src, path
 
 
 # ------------------------------------------------------------------------- overwriting
