@@ -17,7 +17,7 @@ import numpy as np
 
 from ._files import atomic_write
 from .errors import ExportError
-from .export import ROOT_JOINT, skin_influences
+from .io.gltf import ROOT_JOINT, skin_influences
 
 if TYPE_CHECKING:
     from .rig import Rig

@@ -183,8 +183,9 @@ rig = build({version})
 path, marker, mode = sys.argv[1], sys.argv[2], sys.argv[3]
 
 def hook(tmp):
-    with open(marker, "w") as f:
+    with open(marker + ".part", "w") as f:
         f.write(tmp)
+    os.replace(marker + ".part", marker)  # the parent sees the marker only once it holds the path
     time.sleep(120)
 
 if mode == "hook":
