@@ -32,6 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .fmm import EdgeMarcher
+from .graph import adjacency_pattern, neighbor_pairs, point_neighbors
 
 # Negative ids: a Deformer caches distances per ``uid`` and Mesh uids count up from 1, so a
 # control net can never be mistaken for a mesh.
@@ -147,14 +148,11 @@ class ControlNet:
     @cached_property
     def adjacency(self) -> sp.csr_matrix:
         """(n, n) CSR pattern: row i's ``indices`` are the control points next to i along the net."""
-        g = self.graph.copy()
-        g.data = np.ones_like(g.data, dtype=np.int8)
-        return g
+        return adjacency_pattern(self.graph)
 
     def neighbors(self, i: int) -> np.ndarray:
         """Control points next to ``i`` along the net."""
-        a = self.adjacency
-        return a.indices[a.indptr[i] : a.indptr[i + 1]]
+        return point_neighbors(self.adjacency, i)
 
     def neighbors_of(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All (point, neighbour) pairs of the given control points, vectorized.
@@ -163,16 +161,7 @@ class ControlNet:
         -------
         rows, cols : (k,) int64
         """
-        a = self.adjacency
-        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
-        starts = a.indptr[idx]
-        counts = a.indptr[idx + 1] - starts
-        total = int(counts.sum())
-        if total == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        rows = np.repeat(idx, counts)
-        offsets = np.repeat(starts - np.cumsum(np.r_[0, counts[:-1]]), counts)
-        return rows, a.indices[offsets + np.arange(total)].astype(np.int64)
+        return neighbor_pairs(self.adjacency, indices)
 
     @cached_property
     def _components(self) -> tuple[int, np.ndarray]:

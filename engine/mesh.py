@@ -29,6 +29,7 @@ from scipy.spatial import cKDTree
 from ._files import check_regular, read_regular
 from .errors import EmptyMeshError, MeshError, MeshFileError, clip
 from .fmm import EdgeMarcher, Marcher
+from .graph import adjacency_pattern, neighbor_pairs, point_neighbors
 from .meshfile import check_mesh_bytes
 
 #: Meshes shipped inside the package (``Mesh.example(name)``).
@@ -419,14 +420,11 @@ class Mesh:
     @cached_property
     def adjacency(self) -> sp.csr_matrix:
         """(n, n) CSR adjacency pattern; row i's ``indices`` are the neighbours of vertex i."""
-        g = self.graph.copy()
-        g.data = np.ones_like(g.data, dtype=np.int8)
-        return g
+        return adjacency_pattern(self.graph)
 
     def neighbors(self, i: int) -> np.ndarray:
         """Indices of the vertices sharing an edge with vertex ``i``."""
-        a = self.adjacency
-        return a.indices[a.indptr[i] : a.indptr[i + 1]]
+        return point_neighbors(self.adjacency, i)
 
     def neighbors_of(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """All (vertex, neighbour) pairs for the given vertices, vectorized, in O(their degree).
@@ -436,18 +434,7 @@ class Mesh:
         rows, cols : (k,) int64
             ``cols[j]`` is a neighbour of ``rows[j]``; rows are taken from ``indices``.
         """
-        a = self.adjacency
-        idx = np.asarray(indices, dtype=np.int64)
-        starts = a.indptr[idx]
-        counts = a.indptr[idx + 1] - starts
-        total = int(counts.sum())
-        if total == 0:
-            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-        rows = np.repeat(idx, counts)
-        # positions starts[i] .. starts[i] + counts[i] - 1 for each i, without a Python loop
-        offsets = np.repeat(starts - np.cumsum(np.r_[0, counts[:-1]]), counts)
-        cols = a.indices[offsets + np.arange(total)].astype(np.int64)
-        return rows, cols
+        return neighbor_pairs(self.adjacency, indices)
 
     @cached_property
     def component_sizes(self) -> np.ndarray:
