@@ -26,7 +26,7 @@ TOOLS = (
     ("Box", "box"),
     ("Pivot", "pivot"),
 )
-BRUSHES = (("Regions", "regions"), ("Value", "value"), ("Add", "add"), ("Smooth", "smooth"))
+BRUSHES = (("Regions", "regions"), ("Value", "value"), ("Offset", "add"), ("Smooth", "smooth"))
 
 CSS = """
 <style>
@@ -55,8 +55,8 @@ vertices you can see are selected. <b>Sphere</b> / <b>Box</b>: click the surface
 (half way between the front and back surface).<br>
 <b>Regions</b> brush: <b>Focal</b> gets full weight, the weight fades to 0 across <b>Falloff</b>, <b>Erase</b>
 makes vertices unaffected; a Falloff stroke never eats the focal region. <b>Weight brushes</b> correct the
-computed weights (the patent's weight correction): <b>Value</b> paints a weight, <b>Add</b> adds (Subtract
-takes away) the value, <b>Smooth</b> relaxes towards the neighbours, each by <b>Strength</b> and fading
+computed weights (the patent's weight correction): <b>Value</b> paints a weight, <b>Offset</b> raises it by
+the value (with Subtract, lowers it), <b>Smooth</b> relaxes towards the neighbours, each by <b>Strength</b> and fading
 softly to the brush's edge; <b>Flood</b> does it to the whole target region, and Marquee, Lasso,
 Sphere or Box with a weight brush do it to the vertices they select. The Weights display tints
 corrected vertices teal; <b>Clear corrections</b> removes them.<br>
@@ -166,7 +166,7 @@ def build(ed: WeightEditor) -> list[W.Widget]:
         [
             "Paint the focal / falloff regions",
             "Paint an explicit weight (Value), by Strength",
-            "Add (or with Subtract, take away) the Value, by Strength",
+            "Offset the weight by the Value (Add raises, Subtract lowers), by Strength",
             "Relax the weights towards their neighbours' average, by Strength",
         ],
         "falloff-brush",
