@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from .fmm import EdgeMarcher
-from .graph import adjacency_pattern, neighbor_pairs, point_neighbors
+from .graph import EdgeGraph
 
 # Negative ids: a Deformer caches distances per ``uid`` and Mesh uids count up from 1, so a
 # control net can never be mistaken for a mesh.
@@ -76,7 +76,7 @@ def polygon_edges(n: int) -> np.ndarray:
     return np.stack([i, i + 1], axis=1)
 
 
-class ControlNet:
+class ControlNet(EdgeGraph):
     """A model's control points with their net: what a Deformer weighs on a parametric model.
 
     Parameters
@@ -144,43 +144,6 @@ class ControlNet:
     def graph(self) -> sp.csr_matrix:
         """(n, n) symmetric CSR of net line lengths (the "edges" metric)."""
         return _symmetric(self.n_vertices, self._edges, self.edge_lengths)
-
-    @cached_property
-    def adjacency(self) -> sp.csr_matrix:
-        """(n, n) CSR pattern: row i's ``indices`` are the control points next to i along the net."""
-        return adjacency_pattern(self.graph)
-
-    def neighbors(self, i: int) -> np.ndarray:
-        """Control points next to ``i`` along the net."""
-        return point_neighbors(self.adjacency, i)
-
-    def neighbors_of(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """All (point, neighbour) pairs of the given control points, vectorized.
-
-        Returns
-        -------
-        rows, cols : (k,) int64
-        """
-        return neighbor_pairs(self.adjacency, indices)
-
-    @cached_property
-    def _components(self) -> tuple[int, np.ndarray]:
-        return connected_components(self.adjacency, directed=False)
-
-    @property
-    def components(self) -> np.ndarray:
-        """(n,) connected part of each control point (a net is one part)."""
-        return self._components[1]
-
-    @property
-    def n_components(self) -> int:
-        """Number of connected parts of the net."""
-        return int(self._components[0])
-
-    @cached_property
-    def component_sizes(self) -> np.ndarray:
-        """Control points per connected part, (n_components,) int64."""
-        return np.bincount(self.components, minlength=self.n_components)
 
     @cached_property
     def scale(self) -> float:

@@ -23,13 +23,12 @@ from urllib.parse import unquote
 import numpy as np
 import scipy.sparse as sp
 import trimesh
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ._files import check_regular, read_regular
 from .errors import EmptyMeshError, MeshError, MeshFileError, clip
 from .fmm import EdgeMarcher, Marcher
-from .graph import adjacency_pattern, neighbor_pairs, point_neighbors
+from .graph import EdgeGraph
 from .meshfile import check_mesh_bytes
 
 #: Meshes shipped inside the package (``Mesh.example(name)``).
@@ -107,7 +106,7 @@ def _triangulate(faces: Any) -> np.ndarray:
     return np.ascontiguousarray(arr)
 
 
-class Mesh:
+class Mesh(EdgeGraph):
     """An immutable triangle mesh with cached adjacency, edge graph and spatial index.
 
     Parameters
@@ -416,44 +415,6 @@ class Mesh:
         w = np.maximum(w, 1e-300)
         g = sp.coo_matrix((np.r_[w, w], (np.r_[e[:, 0], e[:, 1]], np.r_[e[:, 1], e[:, 0]])), shape=(n, n))
         return g.tocsr()
-
-    @cached_property
-    def adjacency(self) -> sp.csr_matrix:
-        """(n, n) CSR adjacency pattern; row i's ``indices`` are the neighbours of vertex i."""
-        return adjacency_pattern(self.graph)
-
-    def neighbors(self, i: int) -> np.ndarray:
-        """Indices of the vertices sharing an edge with vertex ``i``."""
-        return point_neighbors(self.adjacency, i)
-
-    def neighbors_of(self, indices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """All (vertex, neighbour) pairs for the given vertices, vectorized, in O(their degree).
-
-        Returns
-        -------
-        rows, cols : (k,) int64
-            ``cols[j]`` is a neighbour of ``rows[j]``; rows are taken from ``indices``.
-        """
-        return neighbor_pairs(self.adjacency, indices)
-
-    @cached_property
-    def component_sizes(self) -> np.ndarray:
-        """(n_components,) number of vertices in each connected component."""
-        return np.bincount(self.components, minlength=self.n_components)
-
-    @cached_property
-    def _components(self) -> tuple[int, np.ndarray]:
-        return connected_components(self.adjacency, directed=False)
-
-    @property
-    def components(self) -> np.ndarray:
-        """(n,) connected-component label of each vertex (isolated vertices are their own part)."""
-        return self._components[1]
-
-    @property
-    def n_components(self) -> int:
-        """Number of connected components of the edge graph (an isolated vertex is one)."""
-        return int(self._components[0])
 
     @cached_property
     def boundary_edges(self) -> np.ndarray:
