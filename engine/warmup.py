@@ -1,10 +1,11 @@
 """Compile the numba kernels ahead of the first brush stroke, into numba's on-disk cache.
 
-The surface and edge metrics march with numba kernels (:mod:`falloff.engine.fmm`,
-:mod:`falloff.engine.intrinsic`, all ``cache=True``). Compiled in a fresh environment they cost
-4 to 15 s on the first recompute; loaded from the cache, 0.2 to 0.4 s. :func:`warm` weighs a few
-deformers on a tiny built-in grid with every metric and every kind of inferred region, so each
-kernel the editor uses is compiled (or loaded) once. ``make lab``, ``make test``, ``make app`` and
+The surface and edge metrics march with numba kernels (:mod:`falloff.engine.march`,
+:mod:`falloff.engine.frontier`, :mod:`falloff.engine.fans`, :mod:`falloff.engine.intrinsic`,
+all ``cache=True``). Compiled in a fresh environment they cost 4 to 15 s on the first recompute;
+loaded from the cache, 0.2 to 0.4 s. :func:`warm` weighs a few deformers on a tiny built-in grid
+with every metric and every kind of inferred region, so each kernel the editor uses is compiled
+(or loaded) once. ``make lab``, ``make test``, ``make app`` and
 every ``falloff`` command run it::
 
     python -m falloff.engine.warmup      # prints what it took

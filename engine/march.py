@@ -1,0 +1,232 @@
+"""The surface front: fast marching over an intrinsic triangulation that tracks its sources.
+
+:func:`march` settles vertices in order of distance; each carries its nearest source feature
+(a point, or a boundary polyline segment) and its radii to it, and offers its neighbours the
+updates listed in :mod:`falloff.engine.fmm`. The per-face geometry is in
+:mod:`falloff.engine.unfolding`, the heap in :mod:`falloff.engine.frontier`.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+from .frontier import seed, settled, touch
+from .unfolding import better, edge_length, enters_face, locate, nearest, polar, wrap_pi
+
+_INF = np.inf
+_PI = np.pi
+
+
+@njit(cache=True, nogil=True)
+def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sources, source_d,
+           dist, off, sid, ra, pa, rb, pb, wv, ex, state, target, n_targets, limit, code, blocked):
+    """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
+
+    ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps its nearest feature:
+    ``sid`` (a vertex index for a point, ``n + a * n + b`` for the polyline segment a-b),
+    ``off`` (the distance at the point: a start offset, or a pseudo-source's own distance),
+    the radii ``ra``, ``rb`` to the feature's points A and B (B = A for a point), and their
+    angles ``pa``, ``pb`` in fan ``wv`` of the vertex. ``target``: vertices the caller needs;
+    the march ends once ``n_targets`` of them are settled (0: run to ``limit`` or to the end).
+    """
+    n = len(ptr) - 1
+    heap, touched, n_touched = seed(sources, source_d, dist, state)
+    for i in range(n_touched):
+        v = touched[i]
+        off[v] = dist[v]
+        sid[v] = v
+        ex[v] = True
+        ra[v] = 0.0
+        rb[v] = 0.0
+        pa[v] = 0.0
+        pb[v] = 0.0
+        wv[v] = -1
+    stop = limit + hall if limit < _INF else _INF
+    remaining = n_targets
+    tmargin = 0.0
+    reopened = False
+    while len(heap) > 0:
+        d, v = heapq.heappop(heap)
+        s = state[v]
+        if s == 2 or d > dist[v]:
+            continue  # a stale entry (the vertex was queued again with a smaller distance)
+        if d > stop:
+            break
+        state[v] = 2
+        if s == 1 and target[v]:
+            tmargin = max(tmargin, hmax[v])
+            remaining -= 1
+            if n_targets > 0 and remaining == 0:
+                # Where a vertex was ever queued again (exact features on flat fans), a neighbour
+                # up to one edge farther may still offer a target a shorter path: go on that far.
+                stop = min(stop, d + tmargin) if reopened else d
+        on_line = d == 0.0
+        sv = sid[v]
+        fv = wv[v]
+        for j in range(ptr[v], ptr[v + 1]):
+            wj = wg[j]
+            for k in range(2):
+                u = np.int64(other[j, k])
+                w = np.int64(other[j, 1 - k])
+                su = state[u]
+                if u == v or (su == 0 and code[u] == blocked) or (su != 0 and dist[u] == 0.0):
+                    continue
+                ju = peer[j, k]
+                l = ln[j, k]
+                # The pseudo-source v: a shortest path may always bend at a vertex.
+                best = d + l
+                bsid = v
+                boff = d
+                bex = True
+                bax = 0.0
+                bay = 0.0
+                bbx = 0.0
+                bby = 0.0
+                seg = False
+                fl = wj >= 0 and flat[wj]
+                if not (fl and ex[v]):
+                    # The edge update keeps v's feature, a little farther (straight on past v).
+                    bex = False
+                    bsid = sv
+                    boff = off[v]
+                    bax = -ra[v]
+                    bbx = -rb[v]
+                    seg = sv >= n
+                if ju >= 0 and w != v and w != u:
+                    lw = ln[j, 1 - k]
+                    wx = lw * cs[j, 0]
+                    wy = lw * cs[j, 1] if k == 0 else -lw * cs[j, 1]
+                    qx = wx - l
+                    qy = wy
+                    wset = state[w] >= 2
+                    if lw > 0.0 and l > 0.0:
+                        sw = sid[w]
+                        if wset and on_line and dist[w] == 0.0 and orig[j, 1 - k]:
+                            # Exact start: the polyline segment v-w is an edge of this face.
+                            # It stays a segment even where its end is nearest, so that the
+                            # vertices beyond, nearer its middle, still learn of it.
+                            cx, cy, _ = nearest(True, 0.0, 0.0, wx, wy, l)
+                            cand = np.sqrt((cx - l) ** 2 + cy * cy)
+                            if cand <= best * (1.0 + 1e-12):
+                                best = cand
+                                a_ = min(v, w)
+                                b_ = max(v, w)
+                                bsid = n + a_ * n + b_
+                                bex = True
+                                boff = 0.0
+                                seg = True
+                                if a_ == v:
+                                    bax, bay, bbx, bby = 0.0, 0.0, wx, wy
+                                else:
+                                    bax, bay, bbx, bby = wx, wy, 0.0, 0.0
+                        elif wset and sw == sv and off[w] == off[v]:
+                            # Both corners carry the same feature: place it from their radii.
+                            is_seg = sv >= n
+                            seg_end = False
+                            sv_end = sv
+                            # v's fan angle tells on which side of vw the feature lies
+                            hint = fv == wj and fv >= 0 and ex[v]
+                            ha, hax, hay = polar(ra[v], pa[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
+                            ok, ax, ay = locate(ra[v], ra[w], wx, wy, lw, l, 0.0, ha, hax, hay)
+                            bx, by = ax, ay
+                            if ok and is_seg:
+                                hb, hbx, hby = polar(rb[v], pb[v], th[j, k], wrap[wj]) if hint else (False, 0.0, 0.0)
+                                ok, bx, by = locate(rb[v], rb[w], wx, wy, lw, l, 0.0, hb, hbx, hby)
+                            if ok and is_seg:
+                                # Radii that drifted apart (curvature) can stretch the unfolded
+                                # segment; a longer one would come too near: keep its nearer end.
+                                ea = (sv - n) // n
+                                eb = (sv - n) % n
+                                true_len = edge_length(ptr, other, ln, ea, eb)
+                                if (ax - bx) ** 2 + (ay - by) ** 2 > true_len * true_len * (1.0 + 1e-9):
+                                    if (ax - l) ** 2 + ay * ay > (bx - l) ** 2 + by * by:
+                                        ax, ay = bx, by
+                                        sv_end = eb
+                                    else:
+                                        bx, by = ax, ay
+                                        sv_end = ea
+                                    is_seg = False
+                                    seg_end = True
+                            crossed = False
+                            if ok:
+                                cx, cy, which = nearest(is_seg, ax, ay, bx, by, l)
+                                crossed = enters_face(k, l, qx, qy, cx, cy)
+                            if crossed:
+                                cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
+                                jw = peer[j, 1 - k]
+                                # exact where both radii are, and both corners' fans flat
+                                cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]
+                                if better(cand, cex, sv, best, bex, bsid):
+                                    best = cand
+                                    boff = off[v]
+                                    bex = cex
+                                    bsid = sv_end if seg_end else sv
+                                    seg = is_seg
+                                    bax, bay, bbx, bby = ax, ay, bx, by
+                                    if is_seg and which != 2 and not bex:
+                                        # Off a flat patch a segment's two radii drift apart: its
+                                        # nearest end, a point, is the sturdier feature.
+                                        seg = False
+                                        bsid = (sv - n) // n if which == 0 else (sv - n) % n
+                                        bax, bay = cx, cy
+                        if fl and ex[v] and fv == wj and d > 0.0:
+                            # v's own feature, placed by its angle in v's flat fan: exact on a
+                            # plane, and it needs no second corner, so fronts of different
+                            # features meet without a gap and obtuse faces do no harm.
+                            is_seg = sv >= n
+                            ok, ax, ay = polar(ra[v], pa[v], th[j, k], wrap[wj])
+                            bx, by = ax, ay
+                            if ok and is_seg:
+                                ok, bx, by = polar(rb[v], pb[v], th[j, k], wrap[wj])
+                            if ok:
+                                cx, cy, which = nearest(is_seg, ax, ay, bx, by, l)
+                                if enters_face(k, l, qx, qy, cx, cy):
+                                    cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
+                                    if better(cand, True, sv, best, bex, bsid):
+                                        best = cand
+                                        boff = off[v]
+                                        bex = True
+                                        bsid = sv
+                                        seg = is_seg
+                                        bax, bay, bbx, bby = ax, ay, bx, by
+                if su >= 2:
+                    # A settled vertex offered a shorter path is queued again, but only for an exact
+                    # feature (placed through flat fans): on a curved surface two vertices could
+                    # otherwise keep shortening each other's approximate unfolding.
+                    if not bex or not best < dist[u] * (1.0 - 1e-12):
+                        continue
+                    state[u] = 3
+                    reopened = True
+                elif best < dist[u] * (1.0 - 1e-12):
+                    touched, n_touched = touch(touched, n_touched, state, u)
+                elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid > sid[u]))):
+                    # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
+                    # feature (as in better). So a mesh scaled by 1e6 gives the same.
+                    continue
+                dist[u] = best
+                off[u] = boff
+                ex[u] = bex
+                sid[u] = bsid
+                ra[u] = np.sqrt((bax - l) ** 2 + bay * bay)
+                if seg:
+                    rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
+                else:
+                    rb[u] = ra[u]
+                    bbx = bax
+                    bby = bay
+                # The fan angles are read only at flat fans (one-corner placement) and for exact
+                # features (the side hint): spare the arctangents elsewhere.
+                if ju >= 0 and wg[ju] >= 0 and (bex or flat[wg[ju]]):
+                    thuv = th[ju, 1 - k]
+                    wv[u] = wg[ju]
+                    angA = np.arctan2(bay, bax - l)
+                    pa[u] = thuv + wrap_pi(angA - _PI)
+                    pb[u] = pa[u] + wrap_pi(np.arctan2(bby, bbx - l) - angA) if seg else pa[u]
+                else:
+                    wv[u] = -1
+                heapq.heappush(heap, (best, u))
+    # Trial vertices never settled are beyond the stop: they are not part of the answer.
+    return settled(touched, n_touched, state, dist, limit), n
