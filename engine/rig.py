@@ -41,16 +41,16 @@ from .deformer import Deformer
 from .errors import FalloffError, ProjectFileError, RegionError, RigError, UnknownDeformerError, qclip
 from .export import write_gltf
 from .history import History, RigChange
-from .html import write_html
+from .io.html import write_html
+from .io.project import read_record, write_record
+from .io.usd import write_usda
 from .mesh import Mesh
 from .model import Model, coerce_model, is_parametric
 from .palette import PALETTE, default_color, hex_to_rgb, parse_color
-from .project import read_record, write_record
 from .record import DeformerRecord, RigRecord
 from .regions import as_indices
 from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
-from .usd import write_usda
 from .warp import Warp
 from .weights import WeightsCache, laplacian_smooth, shifted_corrections
 
@@ -750,12 +750,12 @@ class Rig(History):
         return rig
 
     def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
-        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.project`).
+        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.io.project`).
 
         Raises
         ------
         ProjectFileError
-            See :func:`falloff.engine.project.write_record`.
+            See :func:`falloff.engine.io.project.write_record`.
         """
         write_record(self.to_record(), path, overwrite=overwrite)
 
@@ -766,7 +766,7 @@ class Rig(History):
         Raises
         ------
         ProjectFileError
-            See :func:`falloff.engine.project.read_record`.
+            See :func:`falloff.engine.io.project.read_record`.
         """
         return cls.from_record(read_record(path), source=os.fspath(path))
 
@@ -809,13 +809,13 @@ class Rig(History):
         )
 
     def export_html(self, path: str | os.PathLike[str], *, title: str | None = None) -> None:
-        """Write one self-contained HTML page of this rig that opens offline (see :mod:`falloff.engine.html`)."""
+        """Write one self-contained HTML page of this rig that opens offline (see :mod:`falloff.engine.io.html`)."""
         if self.is_parametric:
             raise RigError(
                 f"the HTML page shows a mesh's regions per vertex; this rig holds a {type(self.model).__name__}: "
                 "export_gltf writes its tessellated surface skinned by the CV weights, which any glTF viewer shows"
             )
-        write_html(path, self, title=title)
+        write_html(path, self.to_record(), title=title)
 
     def joint_positions(self) -> np.ndarray:
         """Where each deformer's joint sits in exports, (k, 3) float64.
@@ -873,8 +873,9 @@ class Rig(History):
 
     def export_usd(self, path: str | os.PathLike[str]) -> None:
         """Write a UsdSkel ``.usda``: the mesh, one joint per deformer, jointIndices/jointWeights
-        primvars (see :func:`falloff.engine.usd.write_usda`; no USD library needed to write it)."""
-        write_usda(path, self)
+        primvars (see :func:`falloff.engine.io.usd.write_usda`; no USD library needed to write it)."""
+        mesh, W = self.skin_mesh()
+        write_usda(path, mesh, W, self.names, self.joint_positions())
 
     def import_weights(
         self, path: str | os.PathLike[str], format: str | None = None, *, create: bool = False

@@ -1,6 +1,6 @@
-"""Project files as rigs: the public names of :mod:`falloff.engine.project` plus a Rig on each end.
+"""Project files as rigs: the public names of :mod:`falloff.engine.io.project` plus a Rig on each end.
 
-:mod:`falloff.engine.project` reads and writes the SQLite file as a
+:mod:`falloff.engine.io.project` reads and writes the SQLite file as a
 :class:`~falloff.engine.record.RigRecord` and never imports the Rig; this module sits above both,
 so ``store.open_rig`` / ``store.save_rig`` (and ``Rig.open`` / ``Rig.save``) keep working.
 """
@@ -10,7 +10,9 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from .project import FORMAT, MESH_SCHEMA, SCHEMA_VERSION, file_lock, project_info, read_blended, write_record
+from .io.lock import file_lock
+from .io.project import project_info, read_blended, write_record
+from .io.schema import FORMAT, MESH_SCHEMA, SCHEMA_VERSION
 from .rig import Rig
 
 __all__ = [
@@ -35,7 +37,7 @@ def save_rig(
 ) -> None:
     """Write ``rig`` to an SQLite project file, atomically: ``write_record(rig.to_record(), path, ...)``.
 
-    Parameters and errors are those of :func:`falloff.engine.project.write_record`: ``overwrite``
+    Parameters and errors are those of :func:`falloff.engine.io.project.write_record`: ``overwrite``
     (replace a file that is not an older-or-equal falloff project, or is read-only) and
     ``lock_timeout`` (seconds to wait for another process saving the same file).
 

@@ -139,10 +139,10 @@ def test_schema_bombs_allocate_nothing(tmp_path):
 
 def test_a_value_can_never_be_longer_than_the_file(tmp_path):
     """Item 1: SQLITE_LIMIT_LENGTH is the file's size, so no value read can make a bigger one."""
-    from falloff.engine.project import _check_header, _connect_ro
+    from falloff.engine.io.schema import check_header, connect_ro
 
     p = C.base_project(tmp_path)
-    con = _connect_ro(str(p), _check_header(str(p)))
+    con = connect_ro(str(p), check_header(str(p)))
     try:
         limit = con.getlimit(sqlite3.SQLITE_LIMIT_LENGTH)
         assert limit <= max(1 << 16, p.stat().st_size)
@@ -659,15 +659,15 @@ def test_devices_and_sockets_fail_fast(tmp_path):
 
 def test_values_adding_up_to_more_than_the_file_are_refused(tmp_path):
     """Item 1: the cell budget (lengths from record headers) against the file's size."""
-    from falloff.engine import project
+    from falloff.engine.io import schema
 
     p = C.base_project(tmp_path)
-    size = project._check_header(str(p))
-    con = project._connect_ro(str(p), size)
+    size = schema.check_header(str(p))
+    con = schema.connect_ro(str(p), size)
     try:
-        project._check_cells(con, str(p), size)  # a sound file fits in itself
+        schema.check_cells(con, str(p), size)  # a sound file fits in itself
         with pytest.raises(ProjectFileError, match="values add up to"):
-            project._check_cells(con, str(p), 1000)  # as if its cells shared pages
+            schema.check_cells(con, str(p), 1000)  # as if its cells shared pages
     finally:
         con.close()
 

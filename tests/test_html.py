@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, Rig, Warp
-from falloff.engine import html as H
 from falloff.engine.controls import MatrixControl
 from falloff.engine.errors import ExportError
+from falloff.engine.io import html as H
 from falloff.widget import colors as C
 
 from .geometry import MESHES
@@ -53,7 +53,7 @@ def page_json(text: str) -> dict:
 
 def test_data_holds_the_rig_and_the_hand_geometry():
     rig = strip_rig(21)
-    data = H.page_data(rig)
+    data = H.page_data(rig.to_record())
     n = 21 * 21
     assert data["n_vertices"] == n and data["n_faces"] == 2 * 20 * 20
     np.testing.assert_array_equal(decode(data["positions"], "f4").reshape(-1, 3), rig.mesh.vertices.astype(np.float32))
@@ -81,7 +81,7 @@ def test_data_holds_the_rig_and_the_hand_geometry():
 def test_inferred_regions_are_marked():
     m = grid(11)
     rig = Rig(m, [Deformer("no focal", falloff=m.vertices[:, 1] > 0.25)], blend="anchor")
-    codes = decode(H.page_data(rig)["deformers"][0]["regions"], "u1")
+    codes = decode(H.page_data(rig.to_record())["deformers"][0]["regions"], "u1")
     reg = rig["no focal"].evaluate(rig.mesh).regions
     assert (codes == H.REGION_CODES["focal_inferred"]).sum() == (reg.focal_boundary & reg.falloff).sum() > 0
     assert (codes == H.REGION_CODES["focal"]).sum() == 0

@@ -51,8 +51,8 @@ def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
         f"assert 'venv' in e.__file__ and {str(ROOT)!r} not in e.__file__, e.__file__\n"
         "assert u.find_spec('engine') is None and u.find_spec('widget') is None\n"
         "m = e.Mesh.example('spot'); print(m.n_vertices)\n"
-        "import falloff.engine.html as h\n"  # the page's viewer ships as package data
-        "assert 'function pick' in h.render_html(e.Rig(m))\n"
+        "import falloff.engine.io.html as h\n"  # the page's viewer ships as package data
+        "assert 'function pick' in h.render_html(e.Rig(m).to_record())\n"
         "from importlib import resources\n"  # and the app's notebook, which Voila serves
         "assert 'FalloffApp' in resources.files('falloff.widget').joinpath('data', 'app.ipynb').read_text()\n"
     )

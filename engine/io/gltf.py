@@ -70,6 +70,46 @@ def _f32_normalized(top: np.ndarray) -> np.ndarray:
     return f
 
 
+def check_skin(
+    mesh: Mesh, weights: Any, names: Sequence[str], pivots: Any = None
+) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """The one check of what a skinned export (glTF, USD) writes.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        n vertices and at least one face.
+    weights : (n, k) array_like
+    names : sequence of str
+        (k,) unique joint names.
+    pivots : (k, 3) array_like, optional
+        Finite joint positions (default: the origin).
+
+    Returns
+    -------
+    weights : (n, k) float64
+    names : list of str
+    pivots : (k, 3) float64
+
+    Raises
+    ------
+    ExportError
+        Naming what does not fit.
+    """
+    w, nm = check_matrix(weights, names)
+    if w.shape[0] != mesh.n_vertices:
+        raise ExportError(f"{w.shape[0]} weight rows but the mesh has {mesh.n_vertices} vertices")
+    if mesh.n_faces == 0:
+        raise ExportError("the mesh has no faces; a skin needs triangles")
+    k = len(nm)
+    piv = np.zeros((k, 3)) if pivots is None else np.asarray(pivots, dtype=np.float64)
+    if piv.shape != (k, 3):
+        raise ExportError(f"joint positions must have shape {(k, 3)}, got {piv.shape}")
+    if not np.all(np.isfinite(piv)):
+        raise ExportError("joint positions must be finite")
+    return w, nm, piv
+
+
 def write_gltf(
     path: str | os.PathLike[str],
     mesh: Mesh,
@@ -107,19 +147,12 @@ def write_gltf(
         raise ExportError(f"glTF files end in .glb or .gltf, got {p!r}")
     if max_influences != 4:
         raise ExportError("only 4 influences per vertex (JOINTS_0 / WEIGHTS_0) are written")
-    w, nm = check_matrix(weights, names)
+    w, nm, piv = check_skin(mesh, weights, names, pivots)
     if ROOT_JOINT in nm:
         raise ExportError(f"{ROOT_JOINT!r} is the name of the rest joint; rename that deformer")
     verts = np.asarray(mesh.vertices, dtype=np.float64)
     faces = np.asarray(mesh.faces, dtype=np.int64)
-    if w.shape[0] != len(verts):
-        raise ExportError(f"{w.shape[0]} weight rows but the mesh has {len(verts)} vertices")
-    if len(faces) == 0:
-        raise ExportError("the mesh has no faces; a glTF skin needs triangles")
     k = len(nm)
-    piv = np.zeros((k, 3)) if pivots is None else np.asarray(pivots, dtype=np.float64).reshape(k, 3)
-    if not np.all(np.isfinite(piv)):
-        raise ExportError("joint positions must be finite")
 
     joints, top = skin_influences(w, max_influences)
     wf = _f32_normalized(top)

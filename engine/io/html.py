@@ -1,6 +1,7 @@
 """A painted rig as one self-contained HTML page: open it from disk, no server, kernel or internet.
 
-:func:`write_html` (``Rig.export_html``) gathers what the page shows — the mesh, each deformer's
+:func:`write_html` (``Rig.export_html``) gathers what the page shows, from the rig's record
+(:class:`~falloff.engine.record.RigRecord`, with weights) and never from the Rig itself — the mesh, each deformer's
 regions, D_focal, D_falloff, own and blended weights, colour and joint — and pours it into the
 viewer template shipped in ``engine/data/`` (``viewer.html``, ``viewer.css``, ``viewer.js``: a small
 WebGL viewer written for falloff, MIT like the rest of the project, no third-party code). The
@@ -22,15 +23,15 @@ import json
 import os
 import re
 from importlib import resources
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from ._files import atomic_write
-from .errors import ExportError
-
-if TYPE_CHECKING:  # the Rig imports this module
-    from .rig import Rig
+from .._files import atomic_write
+from ..deformer import Deformer
+from ..errors import ExportError
+from ..model import is_parametric
+from ..record import RigRecord
 
 __all__ = ["DISPLAY_COLORS", "MAX_VERTICES", "page_data", "render_html", "write_html"]
 
@@ -60,14 +61,12 @@ def _b64(values: Any, dtype: str) -> str:
     return base64.b64encode(a.tobytes()).decode("ascii")
 
 
-def _region_codes(rig: Rig, name: str) -> np.ndarray:
+def _region_codes(d: Deformer, mesh: Any) -> np.ndarray:
     """(n,) uint8 region code per vertex, painted and inferred, as the editor's regions display."""
-    d = rig[name]
-    n = rig.mesh.n_vertices
-    codes = np.zeros(n, dtype=np.uint8)
+    codes = np.zeros(mesh.n_vertices, dtype=np.uint8)
     codes[d.falloff] = REGION_CODES["falloff"]
     if len(d.falloff):  # the stand-ins the engine inferred for a region that was not painted
-        reg = d.evaluate(rig.mesh).regions
+        reg = d.evaluate(mesh).regions
         codes[reg.falloff_boundary & reg.falloff] = REGION_CODES["unaffected_inferred"]
         codes[reg.focal_boundary & reg.falloff] = REGION_CODES["focal_inferred"]
     codes[d.focal] = REGION_CODES["focal"]
@@ -84,13 +83,14 @@ def _joint(control: Any) -> dict | None:
     }
 
 
-def page_data(rig: Rig, *, title: str | None = None) -> dict:
+def page_data(record: RigRecord, *, title: str | None = None) -> dict:
     """Everything the page shows, JSON-able (arrays as base64 strings).
 
     Parameters
     ----------
-    rig : Rig
-        The rig to share; its current regions, weights, colours, visibility and controls are used.
+    record : RigRecord
+        The rig to share (``rig.to_record()``): a mesh, each deformer with its colour, flags and
+        own weights, and the blended weights.
     title : str, optional
         The page's title; the mesh name by default.
 
@@ -102,32 +102,42 @@ def page_data(rig: Rig, *, title: str | None = None) -> dict:
         None), ``joint`` (pivot and row-major 4x4 rest matrix, or None), ``regions`` (n uint8, see
         :data:`REGION_CODES`), ``d_focal``/``d_falloff`` (n float32, NaN where not measured),
         ``weights`` (its own W, n float32) and ``blended`` (its column of ``rig.weights()``).
+
+    Raises
+    ------
+    ExportError
+        A parametric model (the page shows a mesh's regions per vertex), a record without weights,
+        or a mesh over :data:`MAX_VERTICES`.
     """
-    mesh = rig.mesh
+    mesh = record.model
+    if is_parametric(mesh):
+        raise ExportError(f"the HTML page shows a mesh's regions per vertex, not a {type(mesh).__name__}'s")
     n = mesh.n_vertices
     if n > MAX_VERTICES:
         raise ExportError(
             f"{mesh.name} has {n} vertices; an HTML page is limited to {MAX_VERTICES}: share a decimated proxy "
             "(falloff.engine.transfer moves the regions between meshes)"
         )
-    blended = rig.weights()
-    own = rig.raw_weights()
+    blended = record.blended
+    if blended is None or any(r.weights is None for r in record.deformers):
+        raise ExportError("the HTML page needs the rig's weights: pass rig.to_record() (weights=True)")
     deformers = []
-    for j, d in enumerate(rig.deformers):
+    for j, r in enumerate(record.deformers):
+        d = r.deformer
         ev = d.evaluate(mesh)
         ctl = d.control
         deformers.append(
             {
                 "name": d.name,
-                "color": rig.color(d.name),
-                "hidden": bool(rig.is_hidden(d.name)),
-                "locked": bool(rig.is_locked(d.name)),
+                "color": r.color,
+                "hidden": bool(r.hidden),
+                "locked": bool(r.locked),
                 "control": getattr(ctl, "kind", None),
                 "joint": _joint(ctl),
-                "regions": _b64(_region_codes(rig, d.name), "u1"),
+                "regions": _b64(_region_codes(d, mesh), "u1"),
                 "d_focal": _b64(ev.d_focal, "f4"),
                 "d_falloff": _b64(ev.d_falloff, "f4"),
-                "weights": _b64(own[:, j], "f4"),
+                "weights": _b64(r.weights, "f4"),
                 "blended": _b64(blended[:, j], "f4"),
             }
         )
@@ -137,7 +147,7 @@ def page_data(rig: Rig, *, title: str | None = None) -> dict:
         "mesh": mesh.name or "",
         "n_vertices": int(n),
         "n_faces": int(mesh.n_faces),
-        "blend": rig.blend,
+        "blend": record.blend,
         "scale": float(mesh.scale),
         "positions": _b64(mesh.vertices, "f4"),
         "faces": _b64(mesh.faces, "u4"),
@@ -156,9 +166,9 @@ def _json_for_script(data: dict) -> str:
     return json.dumps(data, separators=(",", ":"), allow_nan=False).replace("<", "\\u003c")
 
 
-def render_html(rig: Rig, *, title: str | None = None) -> str:
-    """The page as one string (see :func:`page_data` for what it holds)."""
-    data = page_data(rig, title=title)
+def render_html(record: RigRecord, *, title: str | None = None) -> str:
+    """The page of a rig's record as one string (see :func:`page_data` for what it holds)."""
+    data = page_data(record, title=title)
     page, css, js = (_template(name) for name in _TEMPLATE)
     if "</script" in js.lower() or "<!--" in js:  # the shipped viewer is written without them
         raise ExportError("the viewer script would end its <script> element; reinstall falloff")
@@ -172,16 +182,17 @@ def render_html(rig: Rig, *, title: str | None = None) -> str:
     return re.sub("|".join(re.escape(k) for k in parts), lambda m: parts[m.group(0)], page)
 
 
-def write_html(path: str | os.PathLike[str], rig: Rig, *, title: str | None = None) -> None:
+def write_html(path: str | os.PathLike[str], record: RigRecord, *, title: str | None = None) -> None:
     """Write :func:`render_html` to ``path`` atomically (UTF-8).
 
     Parameters
     ----------
     path : str or path-like
         Where to write; ``.html`` is the usual extension.
-    rig : Rig
+    record : RigRecord
+        ``rig.to_record()``, with weights.
     title : str, optional
     """
     if os.path.isdir(os.fspath(path)):
         raise ExportError(f"{os.fspath(path)} is a folder; give a file name such as rig.html")
-    atomic_write(path, render_html(rig, title=title).encode("utf-8"), ExportError)
+    atomic_write(path, render_html(record, title=title).encode("utf-8"), ExportError)

@@ -3,7 +3,7 @@
 Layout: ``/Rig`` (SkelRoot) holds ``Skel`` (a Skeleton: ``falloff_root`` and one joint per
 deformer under it, at the deformers' joint positions, as in the glTF skin) and the mesh, bound to
 it with ``primvars:skel:jointIndices`` / ``jointWeights`` (4 influences per vertex, the rest
-weight on the root joint; :func:`falloff.engine.export.skin_influences`). The tests open it with
+weight on the root joint; :func:`falloff.engine.io.gltf.skin_influences`). The tests open it with
 Pixar's USD (``usd-core``) and skin it.
 """
 
@@ -11,16 +11,14 @@ from __future__ import annotations
 
 import json
 import os
-from typing import TYPE_CHECKING
+from collections.abc import Sequence
 
 import numpy as np
 
-from ._files import atomic_write
-from .errors import ExportError
-from .io.gltf import ROOT_JOINT, skin_influences
-
-if TYPE_CHECKING:
-    from .rig import Rig
+from .._files import atomic_write
+from ..errors import ExportError
+from ..mesh import Mesh
+from .gltf import ROOT_JOINT, check_skin, skin_influences
 
 __all__ = ["write_usda"]
 
@@ -43,21 +41,33 @@ def _usd_name(name: str, used: set[str]) -> str:
     return s
 
 
-def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
+def write_usda(
+    path: str | os.PathLike[str], mesh: Mesh, weights: np.ndarray, names: Sequence[str], pivots: np.ndarray
+) -> None:
     """A UsdSkel ``.usda``: the rest mesh, a skeleton (root + one joint per deformer) and skinning.
 
-    On a NURBS surface or spline curve the mesh is :meth:`Rig.skin_mesh`'s tessellation (or tube).
+    ``Rig.export_usd`` passes :meth:`Rig.skin_mesh` (on a NURBS surface or spline curve, its
+    tessellation or tube) and :meth:`Rig.joint_positions`, as for the glTF skin.
 
-    Joint indices and weights are the same top-4 influences as the glTF skin (rest weight on
-    joint 0, :func:`falloff.engine.export.skin_influences`); joints sit at the deformers'
-    pivots. Written as text (no ``pxr`` needed), atomically.
+    Parameters
+    ----------
+    path : path
+        The ``.usda`` file, written as text (no ``pxr`` needed), atomically.
+    mesh : Mesh
+        The skinned mesh, n vertices.
+    weights : (n, k) float64
+        Blended weights in [0, 1]; the joint indices and weights are the same top-4 influences as
+        the glTF skin (rest weight on joint 0, :func:`falloff.engine.io.gltf.skin_influences`).
+    names : sequence of str
+        (k,) deformer names, one joint each.
+    pivots : (k, 3) float64
+        Where each joint sits.
     """
-    mesh, w = rig.skin_mesh()  # a parametric model: its tessellation, CV weights interpolated
+    w, names, pivots = check_skin(mesh, weights, names, pivots)
     joints, top = skin_influences(w, 4)
     used: set[str] = set()
     root = _usd_name(ROOT_JOINT, used)
-    names = [f"{root}/{_usd_name(n, used)}" for n in rig.names]
-    pivots = rig.joint_positions()  # where the glTF export puts the joints
+    joint_names = [f"{root}/{_usd_name(n, used)}" for n in names]
     mname = _usd_name(mesh.name or "mesh", {"Skel"})
 
     def arr(a: np.ndarray, fmt: str, group: int = 1) -> str:
@@ -87,9 +97,9 @@ def write_usda(path: str | os.PathLike[str], rig: Rig) -> None:
         "    rel skel:skeleton = </Rig/Skel>",
         '    def Skeleton "Skel"',
         "    {",
-        "        uniform token[] joints = [" + ", ".join(json.dumps(j) for j in [root, *names]) + "]",
+        "        uniform token[] joints = [" + ", ".join(json.dumps(j) for j in [root, *joint_names]) + "]",
         "        custom string[] falloff:deformerNames = ["
-        + ", ".join(json.dumps(n, ensure_ascii=False) for n in rig.names)
+        + ", ".join(json.dumps(n, ensure_ascii=False) for n in names)
         + "]",
         "        uniform matrix4d[] bindTransforms = [" + ", ".join(bind) + "]",
         "        uniform matrix4d[] restTransforms = [" + ", ".join(rest) + "]",
