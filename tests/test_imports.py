@@ -157,3 +157,27 @@ def test_no_imports_inside_functions():
 @pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("falloff.engine")))
 def test_engine_never_imports_the_widget(module):
     assert not [t for t in GRAPH[module] if t.startswith("falloff.widget") and (module, t) not in LAZY_OK]
+
+
+def _reach(module: str) -> set[str]:
+    """Every falloff module ``module`` loads, directly or through others."""
+    seen: set[str] = set()
+    todo = [module]
+    while todo:
+        for dep in GRAPH[todo.pop()]:
+            if dep in GRAPH and dep not in seen:
+                seen.add(dep)
+                todo.append(dep)
+    return seen
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("falloff.engine.io")))
+def test_files_never_call_back_into_the_rig(module):
+    # io/ reads and writes records, arrays and names; the Rig calls it, never the other way round.
+    above = {"falloff.engine.rig", "falloff.engine.store", "falloff.engine.history", "falloff.engine.bake"}
+    assert not (_reach(module) & above)
+
+
+def test_reach_follows_imports_through_other_modules():
+    assert "falloff.engine.errors" in _reach("falloff.engine.rig")  # rig -> ... -> errors
+    assert "falloff.engine.rig" in _reach("falloff.engine.store")
