@@ -11,7 +11,7 @@ checks and ray casting, imported on first use). It never imports Jupyter.
 
 from __future__ import annotations
 
-from .deformer import Deformer, Evaluation
+from .deformer import Deformer
 from .distance import METRICS, distance_field
 from .errors import (
     BlendError,
@@ -35,6 +35,7 @@ from .nurbs import NurbsSurface, SplineCurve
 from .regions import Regions, resolve_regions
 from .rig import Rig
 from .warp import Warp
+from .weights import Evaluation
 
 __all__ = [
     "METRICS",

@@ -1,19 +1,10 @@
-"""A deformer: a plain description of where one deformation acts, and its weights on a mesh.
+"""A deformer: the plain description of where one deformation acts.
 
-The weight of a vertex (patent FIG. 4, claims 4-6 and the weight correction)::
-
-    focal:       max_weight
-    falloff:     min_weight + (max_weight - min_weight) * warp(W),
-                 W = D_falloff / (D_focal + D_falloff)
-    unaffected:  0
-    then offsets are added, overrides replace, and the result is clamped to [0, 1].
-
-A falloff vertex that no front reaches (another mesh component with no boundary) gets 0; one
-that only the focal front reaches gets ``max_weight``; weights are never NaN.
-
-Heavy state lives on the :class:`~falloff.engine.mesh.Mesh` (graphs, trees, solver work arrays);
-a Deformer caches only its last distances, so changing the warp or limits re-runs only the
-cheap part and a region edit re-runs fronts that stop once the falloff region is covered.
+Its regions, metric, warp, limits, corrections (offsets and overrides, parsed and checked by
+:mod:`falloff.engine.corrections`), control and position; a ``revision`` that grows on every
+change, a content ``fingerprint()`` and a JSON-able ``to_dict()``. The weights themselves are
+computed by the patent's pipeline in :mod:`falloff.engine.weights` (``Deformer.weights`` and
+``Deformer.evaluate`` call it), which keeps each deformer's last distances.
 """
 
 from __future__ import annotations
@@ -21,81 +12,22 @@ from __future__ import annotations
 import hashlib
 import json
 import weakref
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ._checks import vertex_indices
 from .controls import control_from_dict
+from .corrections import correction_pairs, without
 from .cvnet import points_of
-from .distance import check_metric, distances_at_pair
+from .distance import check_metric
 from .errors import ControlError, RegionError, WarpError, qclip
-from .fmm import FOCAL, UNAFFECTED
-from .regions import Regions, resolve_regions
 from .warp import KINDS as WARP_KINDS
 from .warp import Warp
+from .weights import Evaluation, evaluate, weigh
 
 if TYPE_CHECKING:
     from .mesh import Mesh
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """Everything behind one deformer's weights on one mesh, for display and teaching.
-
-    Attributes
-    ----------
-    d_focal, d_falloff : (n,) float64
-        Distances to the focal and falloff boundaries on falloff vertices (+inf if unreachable);
-        0 / NaN on focal vertices and NaN / 0 on unaffected ones, where they are not needed.
-    raw : (n,) float64
-        W = D_falloff / (D_focal + D_falloff) before the warp: 1 on focal, 0 on unaffected.
-    warped : (n,) float64
-        warp(W).
-    weights : (n,) float64
-        Final weights after limits and corrections.
-    regions : Regions
-    """
-
-    d_focal: np.ndarray
-    d_falloff: np.ndarray
-    raw: np.ndarray
-    warped: np.ndarray
-    weights: np.ndarray
-    regions: Regions
-
-
-def _pairs(value: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
-    """(indices, values) from a mapping, a pair of sequences, or None."""
-    if value is None:
-        return np.zeros(0, dtype=np.int64), np.zeros(0)
-    if isinstance(value, dict):
-        idx, vals = list(value.keys()), list(value.values())
-    else:
-        try:
-            idx, vals = value
-        except (TypeError, ValueError):
-            raise RegionError(f"{what} must be a dict {{vertex: value}} or a pair (indices, values)") from None
-    try:
-        i = np.asarray(idx).ravel()
-        v = np.asarray(vals, dtype=np.float64).ravel()
-    except (TypeError, ValueError):
-        raise RegionError(f"{what} must be vertex indices and numbers, e.g. {{12: 0.5}} or ([12], [0.5])") from None
-    if v.size == 1 and i.size > 1:
-        v = np.full(i.size, float(v[0]))
-    if i.size != v.size:
-        raise RegionError(f"{what}: {i.size} indices but {v.size} values")
-    if i.size and not np.issubdtype(i.dtype, np.integer):
-        raise RegionError(f"{what} indices must be integers")
-    if not np.isfinite(v).all():
-        raise RegionError(f"{what} values must be finite numbers")
-    i = vertex_indices(i, None, what, unique=False)  # the one check: negative, beyond int64, 0/1 masks
-    # Keep the last value given for a repeated index.
-    _, last = np.unique(i[::-1], return_index=True)
-    keep = np.sort(len(i) - 1 - last)
-    order = np.argsort(i[keep], kind="stable")
-    return i[keep][order], v[keep][order]
 
 
 class Deformer:
@@ -139,7 +71,6 @@ class Deformer:
         position: Any = None,
     ) -> None:
         self.revision = 0
-        self._cache: dict[str, Any] = {}
         object.__setattr__(self, "_rigs", weakref.WeakSet())  # filled by Rig.add
         self.name = name
         self._focal = self._selection(focal, "focal")
@@ -149,8 +80,8 @@ class Deformer:
         self._max = 1.0
         self._min = 0.0
         self.set_limits(max_weight, min_weight)
-        self._offsets = _pairs(offsets, "offsets")
-        self._overrides = _pairs(overrides, "overrides")
+        self._offsets = correction_pairs(offsets, "offsets")
+        self._overrides = correction_pairs(overrides, "overrides")
         if self._overrides[1].size and ((self._overrides[1] < 0) | (self._overrides[1] > 1)).any():
             raise RegionError("override values must lie in [0, 1]")
         self.control = control
@@ -279,16 +210,16 @@ class Deformer:
 
     def set_offsets(self, indices: Any, values: Any) -> None:
         """Add ``values`` to the weights of ``indices`` (merged with earlier offsets)."""
-        new = _pairs((indices, values), "offsets")
-        self._offsets = _pairs(self._merge(self._offsets, new), "offsets")
+        new = correction_pairs((indices, values), "offsets")
+        self._offsets = correction_pairs(self._merge(self._offsets, new), "offsets")
         self._touch()
 
     def set_overrides(self, indices: Any, values: Any) -> None:
         """Fix the weights of ``indices`` to ``values`` in [0, 1] (merged with earlier overrides)."""
-        new = _pairs((indices, values), "overrides")
+        new = correction_pairs((indices, values), "overrides")
         if ((new[1] < 0) | (new[1] > 1)).any():
             raise RegionError("override values must lie in [0, 1]")
-        self._overrides = _pairs(self._merge(self._overrides, new), "overrides")
+        self._overrides = correction_pairs(self._merge(self._overrides, new), "overrides")
         self._touch()
 
     @staticmethod
@@ -297,20 +228,13 @@ class Deformer:
 
     def clear_offsets(self, indices: Any = None) -> None:
         """Remove offsets (all, or those of ``indices``)."""
-        self._offsets = self._without(self._offsets, indices)
+        self._offsets = without(self._offsets, indices)
         self._touch()
 
     def clear_overrides(self, indices: Any = None) -> None:
         """Remove overrides (all, or those of ``indices``)."""
-        self._overrides = self._without(self._overrides, indices)
+        self._overrides = without(self._overrides, indices)
         self._touch()
-
-    @staticmethod
-    def _without(pairs: tuple[np.ndarray, np.ndarray], indices: Any) -> tuple[np.ndarray, np.ndarray]:
-        if indices is None:
-            return np.zeros(0, dtype=np.int64), np.zeros(0)
-        keep = ~np.isin(pairs[0], np.asarray(indices, dtype=np.int64))
-        return pairs[0][keep], pairs[1][keep]
 
     @property
     def control_position(self) -> np.ndarray | None:
@@ -352,62 +276,10 @@ class Deformer:
             if len(idx) and idx[-1] >= n:
                 raise RegionError(f"{self.name}: {what} index {int(idx[-1])} is out of range (0..{n - 1})")
 
-    def _distances(self, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray]:
-        """Regions and (D_focal, D_falloff) on the falloff vertices, cached per mesh and regions."""
-        mesh = points_of(mesh)  # a parametric model is weighed on its control points
-        pos = self.control_position
-        key = (
-            mesh.uid, self.metric, self.focal.tobytes(), self.falloff.tobytes(),
-            None if pos is None else pos.tobytes(),
-        )
-        if self._cache.get("key") == key:
-            return self._cache["regions"], self._cache["d_focal"], self._cache["d_falloff"]
-        self.check(mesh)
-        regions = resolve_regions(mesh, self.focal, self.falloff, metric=self.metric, position=pos)
-        fo = np.flatnonzero(regions.falloff)
-        painted = (self.focal, fo)
-        jobs = {}
-        # Each front stays out of its own region's interior: a shortest path to a boundary never
-        # crosses the region behind it. Fields already marched while inferring are reused.
-        for name, mask, blocked in (
-            ("focal", regions.focal_boundary, FOCAL),
-            ("falloff", regions.falloff_boundary, UNAFFECTED),
-        ):
-            if name not in regions.fields:
-                jobs[name] = {"sources": np.flatnonzero(mask), "targets": fo, "metric": self.metric,
-                              "regions": painted, "blocked": blocked}
-        results = dict(zip(jobs, distances_at_pair(mesh, list(jobs.values())), strict=True))
-        for name, full in regions.fields.items():
-            results[name] = full[fo]
-        d_fc, d_fo = results["focal"], results["falloff"]
-        self._cache = {"key": key, "regions": regions, "d_focal": d_fc, "d_falloff": d_fo, "fo": fo}
-        return regions, d_fc, d_fo
-
-    @staticmethod
-    def _ratio(d_fc: np.ndarray, d_fo: np.ndarray) -> np.ndarray:
-        """W = D_falloff / (D_focal + D_falloff), with its limits where a front is missing."""
-        with np.errstate(invalid="ignore", divide="ignore"):
-            w = d_fo / (d_fc + d_fo)
-        # Reached by the focal front only -> 1; by neither -> 0; on the focal stand-in -> 1. Never NaN.
-        w[np.isinf(d_fo) & np.isfinite(d_fc)] = 1.0
-        w[np.isinf(d_fc) & np.isinf(d_fo)] = 0.0
-        w[d_fc == 0.0] = 1.0
-        w[np.isnan(w)] = 0.0
-        return w
-
-    def _finish(self, out: np.ndarray) -> np.ndarray:
-        """Apply the corrections (offsets, then overrides) and clamp to [0, 1], in place."""
-        i, v = self._offsets
-        if len(i):
-            out[i] += v
-        i, v = self._overrides
-        if len(i):
-            out[i] = v
-        np.clip(out, 0.0, 1.0, out=out)
-        return out
-
     def evaluate(self, mesh: Mesh) -> Evaluation:
         """All intermediate quantities of :meth:`weights` (distances, raw and warped W).
+
+        See :func:`falloff.engine.weights.evaluate`, where the patent's pipeline lives.
 
         Parameters
         ----------
@@ -418,28 +290,10 @@ class Deformer:
         -------
         Evaluation
         """
-        mesh = points_of(mesh)
-        regions, d_fc, d_fo = self._distances(mesh)
-        n = mesh.n_vertices
-        fo = np.flatnonzero(regions.falloff)
-        raw = np.zeros(n)
-        raw[regions.focal] = 1.0
-        raw[fo] = self._ratio(d_fc, d_fo)
-        warped = np.asarray(self.warp(raw), dtype=np.float64)
-        out = np.zeros(n)
-        out[regions.focal] = self._max
-        out[fo] = self._min + (self._max - self._min) * warped[fo]
-        self._finish(out)
-        d_focal = np.full(n, np.nan)
-        d_falloff = np.full(n, np.nan)
-        d_focal[regions.focal] = 0.0
-        d_falloff[regions.unaffected] = 0.0
-        d_focal[fo] = d_fc
-        d_falloff[fo] = d_fo
-        return Evaluation(d_focal, d_falloff, raw, warped, out, regions)
+        return evaluate(self, mesh)
 
     def weights(self, mesh: Mesh) -> np.ndarray:
-        """Deformation weights of every vertex.
+        """Deformation weights of every vertex (:func:`falloff.engine.weights.weigh`).
 
         Parameters
         ----------
@@ -451,15 +305,7 @@ class Deformer:
         (n,) float64
             In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
         """
-        mesh = points_of(mesh)
-        regions, d_fc, d_fo = self._distances(mesh)
-        # Only the painted vertices are touched: the cost of an edit stays with its region.
-        out = np.zeros(mesh.n_vertices)
-        out[self.focal] = self._max
-        fo = self._cache["fo"]
-        w = np.asarray(self.warp(self._ratio(d_fc, d_fo)), dtype=np.float64)
-        out[fo] = self._min + (self._max - self._min) * w
-        return self._finish(out)
+        return weigh(self, mesh)
 
     # ------------------------------------------------------------------ identity and saving
     def fingerprint(self) -> str:

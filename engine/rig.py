@@ -36,6 +36,7 @@ from . import export
 from .blend import blend as blend_weights
 from .blend import check_blend_mode
 from .controls import Control, control_from_dict
+from .corrections import check_deltas, check_strength, laplacian_smooth, override_values, shifted_corrections
 from .cvnet import points_of
 from .deformer import Deformer
 from .errors import FalloffError, ProjectFileError, RegionError, RigError, UnknownDeformerError, qclip
@@ -52,7 +53,7 @@ from .regions import as_indices
 from .symmetry import Mirror, mirror_map, mirrored_name
 from .symmetry import mirror_deformer as _mirror_deformer
 from .warp import Warp
-from .weights import WeightsCache, laplacian_smooth, shifted_corrections
+from .weights_cache import WeightsCache
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
 
@@ -498,21 +499,8 @@ class Rig(History):
     def set_weights(self, key: str | int | Deformer, indices: Any, values: Any) -> None:
         """Fix the weights of ``indices`` to ``values`` (a number or one per index), in [0, 1]."""
         d = self._editable(key, "weights")
-        raw = np.asarray(indices)
         idx = self._edit_indices(indices)
-        vals = np.asarray(values, dtype=np.float64).reshape(-1)
-        if vals.size == 1:
-            vals = np.full(len(idx), float(vals[0]))
-        elif raw.dtype != bool and vals.size == raw.size:
-            # values follow the caller's index order; as_indices sorted and deduplicated them.
-            order = raw.reshape(-1).astype(np.int64)
-            _, last = np.unique(order[::-1], return_index=True)
-            pick = len(order) - 1 - last
-            vals = vals[pick]
-        elif vals.size != len(idx):
-            raise RegionError(f"set_weights: {len(idx)} vertices but {vals.size} values")
-        if not np.all(np.isfinite(vals)) or vals.min(initial=0.0) < 0 or vals.max(initial=0.0) > 1:
-            raise RegionError("set_weights: values must be finite numbers in [0, 1]")
+        vals = override_values(indices, idx, values)
         with self.transaction(f"set weights {d.name}"):
             if len(idx):
                 d.clear_offsets(idx)
@@ -526,13 +514,7 @@ class Rig(History):
         """
         d = self._editable(key, "weights")
         idx = self._edit_indices(indices)
-        dv = np.asarray(delta, dtype=np.float64).reshape(-1)
-        if dv.size == 1:
-            dv = np.full(len(idx), float(dv[0]))
-        if dv.size != len(idx):
-            raise RegionError(f"add_weights: {len(idx)} vertices but {dv.size} deltas")
-        if not np.all(np.isfinite(dv)):
-            raise RegionError("add_weights: deltas must be finite numbers")
+        dv = check_deltas(idx, delta)
         if not len(idx):
             return
         overrides, offsets = shifted_corrections(d.offsets, d.overrides, idx, dv)
@@ -553,9 +535,7 @@ class Rig(History):
         """
         d = self._editable(key, "weights")
         idx = self._edit_indices(indices)
-        s = float(strength)
-        if not 0.0 <= s <= 1.0:
-            raise RegionError(f"smooth strength must lie in [0, 1], got {strength}")
+        s = check_strength(strength)
         if int(iterations) < 1 or not len(idx):
             return
         new = laplacian_smooth(self.mesh.adjacency, self._weights_of(d), idx, s, int(iterations))

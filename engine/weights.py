@@ -1,214 +1,185 @@
-"""The rig's weights: a cache of each deformer's computed weights, and the arithmetic of corrections.
+"""The patent's pipeline for one deformer: regions -> distances -> ratio -> warp -> limits -> corrections.
 
-:class:`WeightsCache` keeps, per deformer, the weight vectors of its last ``cache_size`` states
-(keyed by ``Deformer.fingerprint()``) plus the states where the last ``keep_size`` undo steps
-began, so Undo and Redo recompute nothing and a long stroke's dabs do not push those out. The Rig
-delegates every weight lookup to it (:meth:`WeightsCache.weights_of`).
+The weight of a vertex (patent FIG. 4, claims 4-6 and the weight correction)::
 
-:func:`laplacian_smooth` and :func:`shifted_corrections` are the arithmetic behind
-``Rig.smooth_weights`` and ``Rig.add_weights`` (the patent's weight correction, stored as the
-deformer's overrides and offsets).
+    focal:       max_weight
+    falloff:     min_weight + (max_weight - min_weight) * warp(W),
+                 W = D_falloff / (D_focal + D_falloff)
+    unaffected:  0
+    then offsets are added, overrides replace, and the result is clamped to [0, 1].
+
+A falloff vertex that no front reaches (another mesh component with no boundary) gets 0; one
+that only the focal front reaches gets ``max_weight``; weights are never NaN.
+
+The data goes down once: :func:`falloff.engine.regions.resolve_regions` gives the masks, the
+boundaries and any whole-mesh field it marched while inferring; the fronts that are still needed
+run in :func:`falloff.engine.distance.distances_at_pair`. Heavy state lives on the mesh (graphs,
+trees, solver work arrays); here only each deformer's last distances are kept (for as long as the
+deformer lives), so changing the warp or limits re-runs only the cheap part.
 """
 
 from __future__ import annotations
 
-from collections import OrderedDict
-from collections.abc import Iterable
-from typing import Any
+import weakref
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.sparse as sp
 
-from .deformer import Deformer
-from .errors import RigError
+from .corrections import apply_corrections
+from .cvnet import points_of
+from .distance import distances_at_pair
+from .fmm import FOCAL, UNAFFECTED
+from .regions import Regions, resolve_regions
 
-__all__ = ["WeightsCache", "laplacian_smooth", "shifted_corrections"]
+if TYPE_CHECKING:
+    from .deformer import Deformer
+    from .mesh import Mesh
+
+__all__ = ["Evaluation", "evaluate", "ratio", "weigh"]
+
+# Each deformer's last regions and distances, dropped with the deformer.
+_FRONTS: weakref.WeakKeyDictionary[Any, dict[str, Any]] = weakref.WeakKeyDictionary()
 
 
-class WeightsCache:
-    """Computed weights per deformer, reused while the deformer's inputs are unchanged.
-
-    Parameters
-    ----------
-    cache_size : int
-        Weight vectors kept per deformer (its most recent states).
-    keep_size : int
-        States kept per deformer where undo steps began (see :meth:`keep`).
+@dataclass(frozen=True)
+class Evaluation:
+    """Everything behind one deformer's weights on one mesh, for display and teaching.
 
     Attributes
     ----------
-    stats : dict
-        ``{"computed": int, "reused": int}``: how many lookups computed or reused weights.
+    d_focal, d_falloff : (n,) float64
+        Distances to the focal and falloff boundaries on falloff vertices (+inf if unreachable);
+        0 / NaN on focal vertices and NaN / 0 on unaffected ones, where they are not needed.
+    raw : (n,) float64
+        W = D_falloff / (D_focal + D_falloff) before the warp: 1 on focal, 0 on unaffected.
+    warped : (n,) float64
+        warp(W).
+    weights : (n,) float64
+        Final weights after limits and corrections.
+    regions : Regions
     """
 
-    def __init__(self, cache_size: int = 4, keep_size: int = 8) -> None:
-        # Keyed by id(deformer) with the deformer held, so an id cannot be reused while its entry lives.
-        self._cache: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
-        self._seen: dict[int, tuple[int, str]] = {}  # last (revision, fingerprint) looked up
-        self._kept: dict[int, tuple[Deformer, OrderedDict[str, np.ndarray]]] = {}
-        self.stats = {"computed": 0, "reused": 0}
-        self.cache_size = int(cache_size)
-        self.keep_size = int(keep_size)
-
-    def _lru(self, d: Deformer) -> OrderedDict[str, np.ndarray]:
-        entry = self._cache.get(id(d))
-        if entry is None or entry[0] is not d:
-            entry = (d, OrderedDict())
-            self._cache[id(d)] = entry
-            self._seen.pop(id(d), None)
-        return entry[1]
-
-    def keep(self, d: Deformer) -> None:
-        """Move ``d``'s current weights (if cached) to the undo-step cache, which keeps step boundaries.
-
-        The plain cache holds the last few states, which a long stroke's dabs push out; this one
-        holds the states where undo steps begin (``keep_size`` of them), so Undo and Redo find them.
-        """
-        seen = self._seen.get(id(d))
-        lru = self._lru(d)
-        if seen is None or seen[0] != d.revision or seen[1] not in lru:
-            return
-        kept = self._kept.setdefault(id(d), (d, OrderedDict()))
-        if kept[0] is not d:
-            kept = self._kept[id(d)] = (d, OrderedDict())
-        kept[1][seen[1]] = lru[seen[1]]
-        kept[1].move_to_end(seen[1])
-        while len(kept[1]) > self.keep_size:
-            kept[1].popitem(last=False)
-
-    def weights_of(self, d: Deformer, mesh: Any) -> np.ndarray:
-        """``d``'s weights on ``mesh``, (n,) float64, read-only: cached, or computed and cached.
-
-        A lookup with the deformer's revision unchanged costs a dict access; otherwise its
-        fingerprint is hashed and looked up among the recent and the kept states.
-        """
-        key = id(d)
-        lru = self._lru(d)
-        seen = self._seen.get(key)
-        if seen is not None and seen[0] == d.revision and seen[1] in lru:
-            self.stats["reused"] += 1
-            lru.move_to_end(seen[1])
-            return lru[seen[1]]
-        fp = d.fingerprint()
-        self._seen[key] = (d.revision, fp)
-        kept = self._kept.get(key)
-        if fp not in lru and kept is not None and kept[0] is d and fp in kept[1]:
-            lru[fp] = kept[1][fp]
-            while len(lru) > self.cache_size:
-                lru.popitem(last=False)
-        if fp in lru:
-            self.stats["reused"] += 1
-            lru.move_to_end(fp)
-            return lru[fp]
-        w = np.asarray(d.weights(mesh), dtype=np.float64).copy()
-        w.setflags(write=False)
-        self.stats["computed"] += 1
-        lru[fp] = w
-        while len(lru) > self.cache_size:
-            lru.popitem(last=False)
-        return w
-
-    def install(self, d: Deformer, weights: Any, n: int, fingerprint: str | None = None) -> None:
-        """Install weights computed elsewhere for ``d``, used while its fingerprint equals ``fingerprint``.
-
-        Parameters
-        ----------
-        d : Deformer
-        weights : (n,) array_like
-        n : int
-            The number of points the rig weighs.
-        fingerprint : str, optional
-            Default: ``d.fingerprint()`` now.
-
-        Raises
-        ------
-        RigError
-            When ``weights`` does not have shape (n,).
-        """
-        w = np.array(weights, dtype=np.float64)
-        if w.shape != (n,):
-            raise RigError(f"weights for {d.name!r} must have shape ({n},), got {w.shape}")
-        w.setflags(write=False)
-        self._lru(d)[d.fingerprint() if fingerprint is None else fingerprint] = w
-
-    def prune(self, live: Iterable[int]) -> None:
-        """Forget the deformers whose ``id`` is not in ``live`` (those of the rig and of its undo steps)."""
-        live = set(live)
-        for k in list(self._cache):
-            if k not in live:
-                del self._cache[k]
-                self._seen.pop(k, None)
-        for k in list(self._kept):
-            if k not in live:
-                del self._kept[k]
+    d_focal: np.ndarray
+    d_falloff: np.ndarray
+    raw: np.ndarray
+    warped: np.ndarray
+    weights: np.ndarray
+    regions: Regions
 
 
-def laplacian_smooth(
-    adjacency: sp.spmatrix, w: np.ndarray, idx: np.ndarray, strength: float, iterations: int
-) -> np.ndarray:
-    """Smooth the weights of ``idx`` towards their neighbours' mean, ``iterations`` times.
+def _distances(d: Deformer, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray, np.ndarray]:
+    """Regions, the falloff vertices and (D_focal, D_falloff) on them, cached per mesh and inputs."""
+    pos = d.control_position
+    focal, falloff = d.focal, d.falloff
+    key = (mesh.uid, d.metric, focal.tobytes(), falloff.tobytes(), None if pos is None else pos.tobytes())
+    last = _FRONTS.get(d)
+    if last is not None and last["key"] == key:
+        return last["regions"], last["fo"], last["d_focal"], last["d_falloff"]
+    d.check(mesh)
+    regions = resolve_regions(mesh, focal, falloff, metric=d.metric, position=pos)
+    fo = np.flatnonzero(regions.falloff)
+    painted = (focal, fo)
+    jobs = {}
+    # Each front stays out of its own region's interior: a shortest path to a boundary never
+    # crosses the region behind it. Fields already marched while inferring are reused.
+    for name, mask, blocked in (
+        ("focal", regions.focal_boundary, FOCAL),
+        ("falloff", regions.falloff_boundary, UNAFFECTED),
+    ):
+        if name not in regions.fields:
+            jobs[name] = {
+                "sources": np.flatnonzero(mask),
+                "targets": fo,
+                "metric": d.metric,
+                "regions": painted,
+                "blocked": blocked,
+            }
+    results = dict(zip(jobs, distances_at_pair(mesh, list(jobs.values())), strict=True))
+    for name, full in regions.fields.items():
+        results[name] = full[fo]
+    d_fc, d_fo = results["focal"], results["falloff"]
+    _FRONTS[d] = {"key": key, "regions": regions, "fo": fo, "d_focal": d_fc, "d_falloff": d_fo}
+    return regions, fo, d_fc, d_fo
 
-    Each iteration sets ``w[i] = (1 - strength) * w[i] + strength * mean(w[neighbours of i])`` for
-    every ``i`` in ``idx`` (neighbours outside ``idx`` are read, not changed); a vertex with no
-    neighbour keeps its weight.
+
+def ratio(d_focal: np.ndarray, d_falloff: np.ndarray) -> np.ndarray:
+    """W = D_falloff / (D_focal + D_falloff), with its limits where a front is missing.
 
     Parameters
     ----------
-    adjacency : (n, n) sparse
-        The mesh's adjacency pattern (nonzero where two vertices share an edge).
-    w : (n,) float64
-    idx : (k,) int64
-    strength : float
-        In [0, 1].
-    iterations : int
+    d_focal, d_falloff : (m,) float64
+        Distances to the focal and to the unaffected boundary (+inf where a front did not reach).
 
     Returns
     -------
-    (k,) float64
-        The new weights of ``idx``, in their order (not clipped).
+    (m,) float64
+        In [0, 1], never NaN: 1 where only the focal front reached or on the focal stand-in
+        (D_focal = 0), 0 where neither did.
     """
-    w = np.array(w, dtype=np.float64)
-    sub = adjacency.tocsr()[idx]
-    deg = np.asarray(sub.sum(axis=1)).reshape(-1).astype(np.float64)
-    isolated = deg == 0
-    deg[isolated] = 1.0
-    for _ in range(int(iterations)):
-        mean = (sub @ w) / deg
-        new = (1.0 - strength) * w[idx] + strength * mean
-        new[isolated] = w[idx][isolated]
-        w[idx] = new
-    return w[idx]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        w = d_falloff / (d_focal + d_falloff)
+    w[np.isinf(d_falloff) & np.isfinite(d_focal)] = 1.0
+    w[np.isinf(d_focal) & np.isinf(d_falloff)] = 0.0
+    w[d_focal == 0.0] = 1.0
+    w[np.isnan(w)] = 0.0
+    return w
 
 
-def shifted_corrections(
-    offsets: tuple[np.ndarray, np.ndarray],
-    overrides: tuple[np.ndarray, np.ndarray],
-    idx: np.ndarray,
-    delta: np.ndarray,
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """Add ``delta`` to the weights of ``idx``: as a change of the override where a vertex has one,
-    else as a change of its offset.
+def evaluate(d: Deformer, mesh: Any) -> Evaluation:
+    """Every intermediate quantity of :func:`weigh`: distances, raw and warped W, the regions.
 
     Parameters
     ----------
-    offsets, overrides : ((m,) int64 sorted, (m,) float64)
-        The deformer's current corrections.
-    idx : (k,) int64, sorted unique
-    delta : (k,) float64
+    d : Deformer
+    mesh : Mesh, NurbsSurface or SplineCurve
+        A parametric model is weighed on its control points (n = its number of CVs).
 
     Returns
     -------
-    new_overrides, new_offsets : ((j,) int64, (j,) float64)
-        The corrections to set (overrides clipped to [0, 1]; offsets are clamped when weights are
-        computed).
+    Evaluation
     """
-    oi, ov = overrides
-    fi, fv = offsets
-    has_ovr = np.isin(idx, oi)
-    pos = np.searchsorted(oi, idx[has_ovr])
-    new_overrides = (idx[has_ovr], np.clip(ov[pos] + delta[has_ovr], 0.0, 1.0))
-    rest = ~has_ovr
-    cur = np.zeros(int(rest.sum()))
-    have = np.isin(idx[rest], fi)
-    cur[have] = fv[np.searchsorted(fi, idx[rest][have])]
-    return new_overrides, (idx[rest], cur + delta[rest])
+    mesh = points_of(mesh)
+    regions, fo, d_fc, d_fo = _distances(d, mesh)
+    n = mesh.n_vertices
+    raw = np.zeros(n)
+    raw[regions.focal] = 1.0
+    raw[fo] = ratio(d_fc, d_fo)
+    warped = np.asarray(d.warp(raw), dtype=np.float64)
+    hi, lo = d.max_weight, d.min_weight
+    out = np.zeros(n)
+    out[regions.focal] = hi
+    out[fo] = lo + (hi - lo) * warped[fo]
+    apply_corrections(out, d.offsets, d.overrides)
+    d_focal = np.full(n, np.nan)
+    d_falloff = np.full(n, np.nan)
+    d_focal[regions.focal] = 0.0
+    d_falloff[regions.unaffected] = 0.0
+    d_focal[fo] = d_fc
+    d_falloff[fo] = d_fo
+    return Evaluation(d_focal, d_falloff, raw, warped, out, regions)
+
+
+def weigh(d: Deformer, mesh: Any) -> np.ndarray:
+    """A deformer's weights on every vertex, touching only its painted vertices.
+
+    Parameters
+    ----------
+    d : Deformer
+    mesh : Mesh, NurbsSurface or SplineCurve
+        A parametric model is weighed on its control points (n = its number of CVs).
+
+    Returns
+    -------
+    (n,) float64
+        In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
+    """
+    mesh = points_of(mesh)
+    _regions, fo, d_fc, d_fo = _distances(d, mesh)
+    # Only the painted vertices are touched: the cost of an edit stays with its region.
+    hi, lo = d.max_weight, d.min_weight
+    out = np.zeros(mesh.n_vertices)
+    out[d.focal] = hi
+    w = np.asarray(d.warp(ratio(d_fc, d_fo)), dtype=np.float64)
+    out[fo] = lo + (hi - lo) * w
+    return apply_corrections(out, d.offsets, d.overrides)

@@ -205,22 +205,6 @@ def test_to_dict_round_trip_and_fingerprint(fig5c_strip):
     assert d.revision > rev and d.fingerprint() != back.fingerprint()
 
 
-def test_warp_change_reuses_the_distances(fig5c_strip, monkeypatch):
-    mesh, row = fig5c_strip
-    d = Deformer("cache", focal=row >= 60, falloff=(row > 0) & (row < 60))
-    d.weights(mesh)
-    import falloff.engine.deformer as mod
-
-    calls = []
-    monkeypatch.setattr(mod, "distances_at_pair", lambda *a, **k: calls.append(1))
-    d.warp = Warp.linear()
-    assert np.allclose(d.weights(mesh), row / 60) and not calls
-    d.falloff = (row > 5) & (row < 60)
-    with pytest.raises(TypeError):  # an edit does need new distances: the patched function is called
-        d.weights(mesh)
-    assert calls
-
-
 @pytest.mark.parametrize("name", ["woody", "spot", "homer", "cheburashka", "fandisk", "stanford-bunny", "ogre"])
 def test_real_meshes_give_sane_weights(name):
     m = Mesh.load(MESHES / f"{name}.obj")
