@@ -1,7 +1,7 @@
 """The former bombs and hangs of issue 14, measured: time and peak memory of each refusal.
 
 Run by hand from the repository root: ``.venv/bin/python bench/bench_hostile.py``. The files are
-built by ``tests/hostile_corpus.py`` (the tests' own corpus); peak memory is this process's
+built by ``tests/hardening/corpus.py`` (the tests' own corpus); peak memory is this process's
 maximum resident set (``ru_maxrss``), which only grows, printed after each case against the
 baseline of importing falloff and opening a sound project.
 """
@@ -23,7 +23,7 @@ from falloff.engine import Deformer, Mesh, Rig, export  # noqa: E402
 from falloff.engine.bake import expand_projects, probe_scheduler  # noqa: E402
 from falloff.engine.errors import FalloffError  # noqa: E402
 
-from tests import hostile_corpus as C  # noqa: E402
+from tests.hardening import corpus as C  # noqa: E402
 
 
 def rss_mb() -> float:

@@ -2,8 +2,11 @@
 
 Each builder writes one file (or sets up one peer) of a class the hardening of issue 14 covers:
 SQL in the schema, sidecar files, special files, symlink loops, declared-size bombs, truncation,
-encoding, name collisions and unanswered network peers. ``CORPUS`` maps a case name to
-``(class, builder)``; a builder takes a folder and returns the path to hand to falloff.
+encoding, name collisions and unanswered network peers. ``SQL_CASES`` maps a case name to its
+builder; a builder takes a folder and returns the path to hand to falloff.
+
+The two sound projects everything starts from: :func:`base_rig` (two deformers, every metric
+cheap) and :func:`controlled_rig` (a control and a custom warp stored as well).
 """
 
 from __future__ import annotations
@@ -20,9 +23,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
-from falloff.engine import Deformer, Mesh, Rig
+from falloff.engine import Deformer, Mesh, Rig, Warp
+from falloff.engine.controls import MatrixControl
 
-from .geometry import grid
+from ..geometry import grid
 
 N = 6  # the base project's grid is N x N vertices
 
@@ -36,7 +40,17 @@ def base_rig(name: str = "sheet") -> Rig:
     return rig
 
 
+def controlled_rig() -> Rig:
+    """The same 6 x 6 grid; deformer "a" moves with a matrix control, "b" has a custom warp."""
+    v, f, _col, _row = grid(N, N)
+    rig = Rig(Mesh(v, f))
+    rig.add(Deformer("a", focal=[0], falloff=range(1, 15), control=MatrixControl().translate((0, 0, 1))))
+    rig.add(Deformer("b", focal=[35], falloff=range(20, 34), warp=Warp.custom([[0, 0], [0.5, 0.2], [1, 1]])))
+    return rig
+
+
 def base_project(folder: Path, name: str = "base.falloff") -> Path:
+    """:func:`base_rig` saved as ``folder / name``."""
     p = folder / name
     base_rig().save(p)
     return p

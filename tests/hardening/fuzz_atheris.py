@@ -1,12 +1,12 @@
-"""Coverage-guided fuzzing of Mesh.load and Rig.open with atheris (by hand; CI uses tests/test_fuzz.py).
+"""Coverage-guided fuzzing of Mesh.load and Rig.open with atheris (by hand; CI uses tests/hardening/test_fuzz.py).
 
 Any exception other than a FalloffError is a finding: atheris stops and writes the input to
 ``crash-*``. Loaded meshes and rigs must also give finite weights in [0, 1].
 
 Usage (atheris is optional: ``.venv/bin/pip install atheris``)::
 
-    .venv/bin/python tests/fuzz_atheris.py mesh -atheris_runs=20000
-    .venv/bin/python tests/fuzz_atheris.py project -atheris_runs=5000 -max_len=65536
+    .venv/bin/python tests/hardening/fuzz_atheris.py mesh -atheris_runs=20000
+    .venv/bin/python tests/hardening/fuzz_atheris.py project -atheris_runs=5000 -max_len=65536
 
 The first argument picks the target; the rest go to libFuzzer (``-atheris_runs``, ``-max_len``,
 a corpus folder, ...). Seed inputs are written to a temporary corpus folder on start.

@@ -16,7 +16,6 @@ CI runs a modest number of examples; set ``FALLOFF_FUZZ_EXAMPLES`` for a longer 
 
 from __future__ import annotations
 
-import logging
 import os
 import re
 
@@ -25,11 +24,11 @@ import pytest
 import trimesh
 from falloff.engine import Deformer, FalloffError, Mesh, MeshError, MetricError, RegionError, Rig, Warp, WarpError
 from falloff.engine.blend import blend
-from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
+from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl, control_from_dict
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from .geometry import grid
+from ..geometry import grid
 
 N = int(os.environ.get("FALLOFF_FUZZ_EXAMPLES", "40"))
 SETTINGS = settings(
@@ -43,15 +42,8 @@ METRICS = ("space", "edges", "surface")
 
 pytestmark = [
     pytest.mark.filterwarnings("ignore"),  # degenerate faces are the point here
-    pytest.mark.usefixtures("watchdog"),  # 300 s: a hang in compiled code ends the run with a traceback
+    pytest.mark.usefixtures("quiet_logs"),  # trimesh logs every broken file it is fed
 ]
-
-
-@pytest.fixture(autouse=True, scope="module")
-def quiet():
-    logging.disable(logging.CRITICAL)  # trimesh logs every broken file it is fed
-    yield
-    logging.disable(logging.NOTSET)
 
 
 # ------------------------------------------------------------------------------- strategies
@@ -90,7 +82,7 @@ def grids(draw) -> Mesh:
 
 def subsets(n: int):
     # Repeats are fine (sorted, unique), but 3+ entries that are all 0 or 1 read as a mask given as
-    # numbers and are refused (issue 14, tests/test_hostile_faults.py); draw masks as bool instead.
+    # numbers and are refused (issue 14, tests/hardening/test_selections.py); draw masks as bool instead.
     indices = st.lists(st.integers(0, n - 1), max_size=n).filter(lambda xs: len(xs) < 3 or max(xs) > 1)
     return indices | st.lists(st.booleans(), min_size=n, max_size=n).map(lambda m: np.array(m, dtype=bool))
 
@@ -235,8 +227,6 @@ WORDS = st.sampled_from(["d", "surface", "custom", "bspline", "matrix", "lattice
 @given(d=st.dictionaries(FIELDS, JSON | st.lists(st.integers(0, 50), max_size=5) | WORDS, max_size=8))
 def test_saved_descriptions_raise_only_falloff_errors(d):
     """Deformer / Warp / control descriptions as a project file may hold them, with anything in them."""
-    from falloff.engine.controls import control_from_dict
-
     for build in (Deformer.from_dict, Warp.from_dict, control_from_dict):
         try:
             build(d)

@@ -1,15 +1,9 @@
-"""Project data is never lost: killed saves, concurrent saves, hostile and corrupted files.
+"""Hostile and corrupted project files: a clear ProjectFileError, no code run, nothing written.
 
-- A writer killed (SIGKILL) at random moments, many times: the file always opens, and holds
-  either the last version whose save returned or the one being written, never a mix.
-- Two processes saving the same file while a third reads it: every read opens a whole version,
-  both writers succeed (the later one waits for the lock), or a writer that cannot get the lock
-  in time gets a clear error and the file is untouched.
-- Hostile or corrupted files (wrong types, huge declared sizes, SQL-like strings, a future
-  schema, views, triggers and extra tables, pickle payloads) give a clear ProjectFileError and run no code.
-
-The kill and concurrency drivers run in a fresh Python process that forks its writers, so each
-kill costs milliseconds, not an interpreter start.
+Wrong types, huge declared sizes, SQL-like strings, a future schema, any schema object falloff
+did not write (issue 14 item 1), pickle payloads, truncation, files that are not projects, and
+cached weights or masks that do not fit (items 22, 23). Each error names the file; opening never
+writes it; a save does not blindly replace a file that is not a falloff project.
 """
 
 from __future__ import annotations
@@ -18,247 +12,21 @@ import json
 import os
 import shutil
 import sqlite3
-import subprocess
-import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, FalloffError, Mesh, ProjectFileError, Rig, Warp
-from falloff.engine.controls import MatrixControl
+from falloff.engine import ProjectFileError, Rig, store
+from falloff.engine.io import schema
 
-from .geometry import grid
-
-REPO = Path(__file__).resolve().parents[1]
-KILLS = 30
-
-pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the drivers fork their writers")
-
-
-def _run(code: str, *args: str, timeout: float = 120.0) -> dict:
-    """Run a driver script in a fresh interpreter; it prints one JSON line with its findings."""
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(REPO), env.get("PYTHONPATH", "")) if p)
-    out = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(code), *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=env,
-    )
-    assert out.returncode == 0, out.stdout + out.stderr
-    return json.loads(out.stdout.strip().splitlines()[-1])
-
-
-COMMON = """
-import json, os, signal, struct, sys, time, warnings
-import numpy as np
-from falloff.engine import Deformer, Mesh, Rig, Warp, store
-from falloff.engine.controls import MatrixControl
-from tests.geometry import grid
-
-def build():
-    v, f, col, row = grid(40, 40)
-    rig = Rig(Mesh(v, f, name="sheet"))
-    rig.add(Deformer("a0", focal=col < 3, falloff=(col >= 3) & (col < 20), metric="edges", warp=Warp.cubic(),
-                     control=MatrixControl().translate((0, 0, 1))))
-    rig.add(Deformer("b0", focal=row < 3, falloff=(row >= 3) & (row < 25), metric="space"))
-    rig.add(Deformer("c0", focal=col > 36, falloff=(col > 20) & (col <= 36), metric="surface"))
-    rig.weights()  # computed before any fork: the writers only serialize
-    return rig
-
-def version(rig, k):
-    # Version k lives in two rows of one table and in another table: a torn save would mix them.
-    rig.rename(0, f"a{k}")
-    rig.rename(1, f"b{k}")
-    rig.set_color(2, "#%06x" % (k * 7919 % 0xFFFFFF))
-    rig.blend = "normalize" if k % 2 else "anchor"
-
-def check(path, W):
-    back = Rig.open(path)
-    a, b = back.names[0], back.names[1]
-    k = int(a[1:])
-    assert b == f"b{k}", (a, b)
-    assert back.colors[2].lower() == "#%06x" % (k * 7919 % 0xFFFFFF), (k, back.colors)
-    assert back.blend == ("normalize" if k % 2 else "anchor")
-    assert np.array_equal(back.raw_weights(), W)  # the painted data is all there
-    assert back.stats["computed"] == 0  # ...and came from the file, not recomputed
-    return k
-"""
-
-KILL_DRIVER = (
-    COMMON
-    + """
-path, kills, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
-rng = np.random.default_rng(seed)
-rig = build()
-W = rig.raw_weights().copy()
-version(rig, 0)
-rig.save(path)
-k_file = 0
-report = {"kills": 0, "saves_done": 0, "file_was_new": 0, "file_was_old": 0, "bad": []}
-for i in range(kills):
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the writer: save versions k_file + 1, + 2, ... until killed
-        os.close(r)
-        k = k_file
-        while True:
-            k += 1
-            version(rig, k)
-            store.save_rig(rig, path)
-            os.write(w, struct.pack("<q", k))
-    os.close(w)
-    time.sleep(float(rng.uniform(0.0, 0.3)))
-    os.kill(pid, signal.SIGKILL)
-    os.waitpid(pid, 0)
-    data = b""
-    while chunk := os.read(r, 65536):
-        data += chunk
-    os.close(r)
-    done = [struct.unpack("<q", data[j:j + 8])[0] for j in range(0, len(data) - len(data) % 8, 8)]
-    last_done = done[-1] if done else k_file
-    try:
-        k = check(path, W)
-    except Exception as exc:
-        report["bad"].append(f"kill {i}: {type(exc).__name__}: {exc}")
-        break
-    if k not in (last_done, last_done + 1):
-        report["bad"].append(f"kill {i}: file holds version {k}, last finished save was {last_done}")
-    report["file_was_new" if k == last_done + 1 else "file_was_old"] += 1
-    report["kills"] += 1
-    report["saves_done"] += len(done)
-    k_file = k
-# After the kills a normal save works at once and leaves no temporary files behind.
-t0 = time.monotonic()
-version(rig, k_file + 1)
-store.save_rig(rig, path, lock_timeout=5)
-report["save_after_s"] = time.monotonic() - t0
-report["leftovers"] = sorted(n for n in os.listdir(os.path.dirname(path)) if n.endswith(".tmp"))
-report["final"] = check(path, W)
-print(json.dumps(report))
-"""
-)
-
-
-@pytest.mark.slow
-def test_writer_killed_at_random_moments_never_loses_the_project(tmp_path):
-    path = tmp_path / "face.falloff"
-    rep = _run(KILL_DRIVER, str(path), str(KILLS), "7")
-    assert rep["bad"] == []
-    assert rep["kills"] == KILLS  # every kill was followed by a file that opened, whole
-    assert rep["saves_done"] > 0  # the writers really were saving when killed
-    assert rep["leftovers"] == [] and rep["save_after_s"] < 5
-    assert rep["final"] >= rep["saves_done"]
-
-
-CONCURRENT_DRIVER = (
-    COMMON
-    + """
-path, rounds = sys.argv[1], int(sys.argv[2])
-rig = build()
-W = rig.raw_weights().copy()
-version(rig, 0)
-rig.save(path)
-go_r, go_w = os.pipe()
-pids = []
-for who in (1, 2):
-    pid = os.fork()
-    if pid == 0:
-        os.close(go_w)
-        os.read(go_r, 1)  # start together
-        status = 0
-        try:
-            for j in range(rounds):
-                version(rig, who * 100000 + j)
-                store.save_rig(rig, path, lock_timeout=60)
-        except Exception as exc:
-            print(f"writer {who}: {type(exc).__name__}: {exc}", file=sys.stderr)
-            status = 1
-        os._exit(status)
-    pids.append(pid)
-os.close(go_r)
-os.write(go_w, b"gg")
-reads, seen, bad = 0, set(), []
-alive, codes = set(pids), {}
-while alive:
-    try:
-        seen.add(check(path, W) // 100000)
-        reads += 1
-    except Exception as exc:
-        bad.append(f"{type(exc).__name__}: {exc}")
-    for p in list(alive):
-        done, status = os.waitpid(p, os.WNOHANG)
-        if done:
-            codes[p] = os.waitstatus_to_exitcode(status)
-            alive.discard(p)
-codes = [codes[p] for p in pids]
-print(json.dumps({"reads": reads, "writers_seen": sorted(seen), "bad": bad, "codes": codes,
-                  "final": check(path, W)}))
-"""
-)
-
-
-@pytest.mark.slow
-def test_two_writers_and_a_reader_on_one_file(tmp_path):
-    path = tmp_path / "shared.falloff"
-    rep = _run(CONCURRENT_DRIVER, str(path), "12")
-    assert rep["bad"] == [], rep["bad"][:3]
-    assert rep["codes"] == [0, 0]  # both writers saved every round: the later one waited
-    assert rep["reads"] > 3
-    final = rep["final"]
-    assert final // 100000 in (1, 2) and final % 100000 == 11  # the last save of one of the writers
-    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
-
-
-LOCK_HOLDER = """
-import sys, time
-from falloff.engine import store
-with store.file_lock(sys.argv[1], 5.0):
-    print("locked", flush=True)
-    time.sleep(float(sys.argv[2]))
-"""
-
-
-@pytest.mark.slow
-def test_a_writer_that_cannot_get_the_lock_gets_a_clear_error(tmp_path):
-    path = tmp_path / "busy.falloff"
-    rig = _rig()
-    rig.save(path)
-    before = path.read_bytes()
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(path), "1.5"], stdout=subprocess.PIPE, env=env)
-    try:
-        assert holder.stdout.readline().strip() == b"locked"
-        from falloff.engine import store
-
-        with pytest.raises(ProjectFileError, match="another process.*try again"):
-            store.save_rig(rig, path, lock_timeout=0.3)
-        assert path.read_bytes() == before  # untouched
-        rig.rename(0, "waited")
-        store.save_rig(rig, path, lock_timeout=30)  # waits for the holder, then saves
-        assert Rig.open(path).names[0] == "waited"
-    finally:
-        holder.kill()
-        holder.wait()
-
-
-# ------------------------------------------------------------------------------ hostile files
-
-
-def _rig() -> Rig:
-    v, f, col, row = grid(6, 6)
-    rig = Rig(Mesh(v, f))
-    rig.add(Deformer("a", focal=[0], falloff=range(1, 15), control=MatrixControl().translate((0, 0, 1))))
-    rig.add(Deformer("b", focal=[35], falloff=range(20, 34), warp=Warp.custom([[0, 0], [0.5, 0.2], [1, 1]])))
-    return rig
+from ..processes import REPO, deadline
+from . import corpus as C
 
 
 @pytest.fixture(scope="module")
 def base(tmp_path_factory) -> Path:
     p = tmp_path_factory.mktemp("projects") / "base.falloff"
-    _rig().save(p)
+    C.controlled_rig().save(p)
     return p
 
 
@@ -285,10 +53,12 @@ def _many(con):
     )
 
 
-# A protocol-0 pickle that would run os.system if anything unpickled it (built by hand: no pickle here).
 PICKLE_PAYLOAD = b"cos\nsystem\n(S'touch /tmp/falloff-pwned'\ntR."
 
+
 SPEC = "UPDATE deformers SET spec=json_set(spec, ?, json(?)) WHERE ord=0"
+
+
 HOSTILE = {
     # (sql or callable, params, words in the error; None: opens, documented)
     "future-schema": ("UPDATE meta SET value='99' WHERE key='schema_version'", (), ("newer", "upgrade")),
@@ -366,9 +136,7 @@ HOSTILE = {
     ),
     "weights-nan-recomputed": ("UPDATE deformers SET weights=? WHERE ord=0", (np.full(36, np.nan).tobytes(),), None),
     "weights-above-1-recomputed": ("UPDATE deformers SET weights=? WHERE ord=0", (np.full(36, 5.0).tobytes(),), None),
-    # the schema must be exactly the writer's (issue 14): objects falloff never writes are refused
-    "trigger-refused": ("CREATE TRIGGER t AFTER INSERT ON meta BEGIN DELETE FROM mesh; END", (), ("trigger 't'",)),
-    "extra-table-refused": ("CREATE TABLE evil (x)", (), ("table 'evil' which falloff never writes",)),
+    # a trigger or an extra table: C.SQL_CASES, test_schema_must_be_exactly_the_writers
     "600-deformers": (_many, (), None),
     "5000-meta-rows": (
         lambda c: c.executemany("INSERT INTO meta VALUES (?,?)", [(f"k{i}", "v") for i in range(5000)]),
@@ -396,7 +164,7 @@ def test_hostile_project_files(base, tmp_path, case):
         W = rig.weights()
         assert np.isfinite(W).all() and W.min() >= 0 and W.max() <= 1
         if case.startswith("weights-"):
-            ref = _rig().raw_weights()
+            ref = C.controlled_rig().raw_weights()
             assert np.allclose(rig.raw_weights(), ref)  # bad stored weights are recomputed, not used
         if case == "sql-like-name":
             assert rig.names[0] == "a'); DROP TABLE mesh; --"
@@ -422,7 +190,7 @@ def test_raw_bytes_that_are_not_utf8(base, tmp_path):
     with pytest.raises(ProjectFileError, match="damaged"):
         Rig.open(p)
     with pytest.raises(ProjectFileError, match="refusing to overwrite"):
-        _rig().save(p)  # and a save does not replace it blindly
+        C.controlled_rig().save(p)  # and a save does not replace it blindly
 
 
 @pytest.mark.parametrize(
@@ -448,7 +216,7 @@ def test_truncated_project_at_every_page(base, tmp_path):
     data = base.read_bytes()
     page = 4096 if len(data) % 4096 == 0 else 512
     p = tmp_path / "t.falloff"
-    cuts = sorted({*range(0, len(data), page), *range(100, len(data), 997)})
+    cuts = sorted({*range(0, len(data), page), *range(100, len(data), 997), 5000})  # 5000: the first 5 KB
     for cut in cuts:
         p.write_bytes(data[:cut])
         with pytest.raises(ProjectFileError):
@@ -459,19 +227,135 @@ def test_saving_over_a_hostile_file_is_refused_not_lost(base, tmp_path):
     p = tmp_path / "theirs.falloff"
     p.write_bytes(b"someone's thesis" * 100)
     with pytest.raises(ProjectFileError, match="refusing to overwrite"):
-        _rig().save(p)
+        C.controlled_rig().save(p)
     assert p.read_bytes() == b"someone's thesis" * 100
 
 
 def test_engine_never_uses_pickle():
-    for f in (REPO / "engine").glob("*.py"):
+    for f in (REPO / "engine").rglob("*.py"):  # the io/ and bake/ packages too
         text = f.read_text()
         assert "import pickle" not in text and "allow_pickle=True" not in text, f
         assert "eval(" not in text.replace("evaluate(", "").replace(".eval(", ""), f
 
 
-def test_errors_are_falloff_errors(base, tmp_path):
-    p = tmp_path / "x.falloff"
-    p.write_bytes(base.read_bytes()[:5000])
-    with pytest.raises(FalloffError):
+# -------------------------------------------------- the schema is exactly the writer's (item 1)
+
+
+# What the error names, where a case's message is pinned down further.
+SCHEMA_WORDS = {"trigger": "trigger 't'", "extra-table": "table 'evil' which falloff never writes"}
+
+
+@pytest.mark.parametrize("case", list(C.SQL_CASES))
+def test_schema_must_be_exactly_the_writers(tmp_path, case):
+    """Item 1: any schema object falloff did not write is refused before a row is read."""
+    p = C.SQL_CASES[case](tmp_path)
+    before = p.read_bytes()
+    with deadline(), pytest.raises(ProjectFileError) as info:
+        Rig.open(p)
+    msg = str(info.value)
+    assert str(p) in msg and ("falloff writes" in msg or "falloff never writes" in msg or "lacks" in msg), msg
+    assert SCHEMA_WORDS.get(case, "") in msg, msg
+    assert p.read_bytes() == before  # opening never writes
+    with pytest.raises(ProjectFileError, match="refusing to overwrite"):
+        C.base_rig().save(p)  # a save does not blindly replace a file that is not ours
+
+
+def test_a_value_can_never_be_longer_than_the_file(tmp_path):
+    """Item 1: SQLITE_LIMIT_LENGTH is the file's size, so no value read can make a bigger one."""
+    p = C.base_project(tmp_path)
+    con = schema.connect_ro(str(p), schema.check_header(str(p)))
+    try:
+        limit = con.getlimit(sqlite3.SQLITE_LIMIT_LENGTH)
+        assert limit <= max(1 << 16, p.stat().st_size)
+        with pytest.raises(sqlite3.DataError):
+            con.execute("SELECT zeroblob(?)", (limit + 1,)).fetchone()
+    finally:
+        con.close()
+
+
+def test_values_adding_up_to_more_than_the_file_are_refused(tmp_path):
+    """Item 1: the cell budget (lengths from record headers) against the file's size."""
+    p = C.base_project(tmp_path)
+    size = schema.check_header(str(p))
+    con = schema.connect_ro(str(p), size)
+    try:
+        schema.check_cells(con, str(p), size)  # a sound file fits in itself
+        with pytest.raises(ProjectFileError, match="values add up to"):
+            schema.check_cells(con, str(p), 1000)  # as if its cells shared pages
+    finally:
+        con.close()
+
+
+# ------------------------------------------------------ cached weights and masks (items 22, 23)
+
+
+def _set_spec(p: Path, change) -> None:
+    con = sqlite3.connect(p)
+    spec = json.loads(con.execute("SELECT spec FROM deformers WHERE ord = 0").fetchone()[0])
+    change(spec)
+    con.execute("UPDATE deformers SET spec = ? WHERE ord = 0", (json.dumps(spec),))
+    con.commit()
+    con.close()
+
+
+def test_tampered_cached_weights_are_recomputed(tmp_path):
+    """Item 22: weights whose checksum fails are not trusted, even with a matching fingerprint."""
+    rig = C.base_rig()
+    p = tmp_path / "t.falloff"
+    rig.save(p)
+    want = rig.raw_weights()
+    con = sqlite3.connect(p)
+    w = np.frombuffer(con.execute("SELECT weights FROM deformers WHERE ord = 0").fetchone()[0], "<f8") * (2 / 3)
+    assert abs(w.max() - 0.667) < 1e-3
+    con.execute("UPDATE deformers SET weights = ? WHERE ord = 0", (w.astype("<f8").tobytes(),))
+    con.commit()
+    con.close()
+    back = Rig.open(p)
+    np.testing.assert_array_equal(back.raw_weights(), want)  # recomputed from the regions: max 1
+    assert back.stats["computed"] == 1  # the tampered deformer only
+    rig.save(tmp_path / "u.falloff")
+    intact = Rig.open(tmp_path / "u.falloff")
+    intact.raw_weights()
+    assert intact.stats["computed"] == 0  # an intact cache is still used
+
+
+def test_cached_weights_without_a_checksum_are_recomputed_once(tmp_path):
+    """Item 22: a file saved before the checksum existed (fingerprint only) is recomputed, then sealed."""
+    rig = C.base_rig()
+    p = tmp_path / "old.falloff"
+    rig.save(p)
+    con = sqlite3.connect(p)
+    con.execute("UPDATE deformers SET fingerprint = substr(fingerprint, 1, instr(fingerprint, ':') - 1)")
+    con.commit()
+    con.close()
+    back = Rig.open(p)
+    np.testing.assert_array_equal(back.raw_weights(), rig.raw_weights())
+    assert back.stats["computed"] == 2
+    back.save(p)
+    again = Rig.open(p)
+    again.raw_weights()
+    assert again.stats["computed"] == 0
+
+
+def test_tampered_blended_weights_fail_their_checksum(tmp_path):
+    """Item 22: the blended matrix read without a Rig (store.read_blended) is checked too."""
+    rig = C.base_rig()
+    p = tmp_path / "b.falloff"
+    rig.save(p)
+    w, names = store.read_blended(p)
+    np.testing.assert_array_equal(w, rig.weights())
+    con = sqlite3.connect(p)
+    con.execute("UPDATE blended SET weights = ?", ((w * 0.5).astype("<f8").tobytes(),))
+    con.commit()
+    con.close()
+    with pytest.raises(ProjectFileError, match="fail their checksum"):
+        store.read_blended(p)
+    np.testing.assert_array_equal(Rig.open(p).weights(), rig.weights())  # the rig recomputes them
+
+
+def test_a_stored_mask_of_the_wrong_length_fails_at_open(tmp_path):
+    """Item 23: a bool mask of 5 entries for 36 vertices failed only at the first weights()."""
+    p = C.base_project(tmp_path)
+    _set_spec(p, lambda s: s.update(focal=[True, False, True, False, False]))
+    with pytest.raises(ProjectFileError, match="does not fit the mesh.*5 entries"):
         Rig.open(p)
