@@ -28,6 +28,7 @@ from .io.weightfiles import (
     write_json,
     write_maya,
     write_npz,
+    write_weights,
 )
 
 __all__ = [
@@ -44,4 +45,5 @@ __all__ = [
     "write_json",
     "write_maya",
     "write_npz",
+    "write_weights",
 ]

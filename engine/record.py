@@ -44,6 +44,21 @@ class DeformerRecord:
     weights: np.ndarray | None = None
     fingerprint: str | None = None
 
+    def trusted_weights(self, n: int) -> np.ndarray | None:
+        """The stored weights, (n,) float64, when they still describe the deformer, else None.
+
+        They must come with a fingerprint equal to the deformer's current one, have ``n`` entries,
+        and be finite within [0, 1]; anything else is recomputed by whoever reads the record.
+        """
+        w = self.weights
+        if w is None or self.fingerprint is None or np.shape(w) != (n,):
+            return None
+        if self.deformer.fingerprint() != self.fingerprint:
+            return None
+        if not (np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1):
+            return None
+        return w
+
 
 @dataclass(frozen=True)
 class RigRecord:

@@ -34,7 +34,10 @@ from .errors import RegionError
 if TYPE_CHECKING:
     from .mesh import Mesh
 
-__all__ = ["Regions", "as_indices", "as_mask", "boundary_mask", "resolve_regions"]
+__all__ = ["REGION_NAMES", "Regions", "as_indices", "as_mask", "boundary_mask", "paint", "resolve_regions"]
+
+#: What a painted vertex can be assigned to (``Rig.paint_region``).
+REGION_NAMES = ("focal", "falloff", "unaffected")
 
 # Vertices within this fraction of the mesh size of the farthest distance count as "farthest".
 _TIE = 1e-9
@@ -208,3 +211,26 @@ def resolve_regions(
         if len(need_both) == 1 and not need_focal and not need_unaff and fc_b.sum() == 1:
             fields["focal"] = d
     return Regions(fc, fo, un, fc_b, fo_b, inferred, fields)
+
+
+def paint(focal: np.ndarray, falloff: np.ndarray, idx: np.ndarray, region: str) -> tuple[np.ndarray, np.ndarray]:
+    """Assign the vertices ``idx`` to ``region`` (removed from the other painted region, or from both).
+
+    Parameters
+    ----------
+    focal, falloff : (a,) and (b,) int64
+        The painted regions.
+    idx : (k,) int64
+        The vertices painted.
+    region : {"focal", "falloff", "unaffected"}
+
+    Returns
+    -------
+    focal, falloff : sorted unique int64 arrays
+    """
+    if region not in REGION_NAMES:
+        raise RegionError(f"region must be 'focal', 'falloff' or 'unaffected', got {region!r}")
+    focal = np.union1d(focal, idx) if region == "focal" else np.setdiff1d(focal, idx)
+    falloff = np.union1d(falloff, idx) if region == "falloff" else np.setdiff1d(falloff, idx)
+    return focal.astype(np.int64), falloff.astype(np.int64)
+

@@ -24,41 +24,29 @@ locked deformer's weights (unlock it first), as Maya and Blender do.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterable, Iterator, Sequence
-from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from . import export
 from .blend import blend as blend_weights
 from .blend import check_blend_mode
-from .controls import Control, control_from_dict
-from .corrections import check_deltas, check_strength, laplacian_smooth, override_values, shifted_corrections
 from .cvnet import points_of
 from .deformer import Deformer
-from .errors import FalloffError, ProjectFileError, RegionError, RigError, UnknownDeformerError, qclip
-from .export import write_gltf
+from .errors import RigError, UnknownDeformerError, qclip
 from .history import History, RigChange
-from .io.html import write_html
-from .io.project import read_record, write_record
-from .io.usd import write_usda
-from .mesh import Mesh
 from .model import Model, coerce_model, is_parametric
 from .palette import PALETTE, default_color, hex_to_rgb, parse_color
-from .record import DeformerRecord, RigRecord
-from .regions import as_indices
-from .symmetry import Mirror, mirror_map, mirrored_name
-from .symmetry import mirror_deformer as _mirror_deformer
-from .warp import Warp
+from .rig_edits import RigEdits
+from .rig_files import RigFiles
+from .skinning import deform, deformed_model
+from .symmetry import Mirror
 from .weights_cache import WeightsCache
 
 __all__ = ["PALETTE", "Rig", "RigChange", "RigError", "UnknownDeformerError", "default_color"]
 
 
-_KEEP: Any = object()
 
 
 @dataclass
@@ -72,7 +60,7 @@ class _Entry:
         return (self.deformer, self.deformer.name, self.color, self.hidden, self.locked)
 
 
-class Rig(History):
+class Rig(RigEdits, RigFiles, History):
     """A mesh, its deformers, how they blend and how they are shown.
 
     Parameters
@@ -135,10 +123,7 @@ class Rig(History):
     def deformed_model(self, weights: Any = None) -> Model:
         """The model posed: a Mesh with the deformed vertices, or a NurbsSurface / SplineCurve with
         the deformed control points (same degree, knots and rational weights). See :meth:`deform`."""
-        moved = self.deform(weights)
-        if is_parametric(self.model):
-            return self.model.with_points(moved)
-        return Mesh(moved, self.model.faces, name=self.model.name)
+        return deformed_model(self.model, self.deform(weights))
 
     # ------------------------------------------------------------------ lookup
     def __len__(self) -> int:
@@ -365,192 +350,6 @@ class Rig(History):
         """Same as ``rig.blend = mode``."""
         self.blend = mode
 
-    # ------------------------------------------------------------------ deformer inputs
-    def _editable(self, key: str | int | Deformer, what: str) -> Deformer:
-        e = self._entry(key)
-        if e.locked:
-            raise RigError(
-                f"deformer {e.deformer.name!r} is locked, so its {what} cannot change; "
-                f"unlock it first (rig.set_locked({e.deformer.name!r}, False))"
-            )
-        return e.deformer
-
-    def set_regions(self, key: str | int | Deformer, focal: Any = _KEEP, falloff: Any = _KEEP) -> None:
-        """Replace a deformer's focal and/or falloff region (indices, bool mask or None)."""
-        d = self._editable(key, "regions")
-        with self.transaction(f"regions {d.name}"):
-            if focal is not _KEEP:
-                d.focal = self._check_selection(focal, "focal")
-            if falloff is not _KEEP:
-                d.falloff = self._check_selection(falloff, "falloff")
-
-    def _check_selection(self, sel: Any, what: str) -> np.ndarray:
-        return as_indices(sel, self.mesh.n_vertices, what)
-
-    def paint_region(self, key: str | int | Deformer, indices: Any, region: str) -> None:
-        """Assign vertices to ``region``: "focal", "falloff" or "unaffected" (removed from both)."""
-        if region not in ("focal", "falloff", "unaffected"):
-            raise RegionError(f"region must be 'focal', 'falloff' or 'unaffected', got {region!r}")
-        d = self._editable(key, "regions")
-        idx = self._check_selection(indices, "painted")
-        focal, fall = d.focal, d.falloff
-        if region == "focal":
-            focal, fall = np.union1d(focal, idx), np.setdiff1d(fall, idx)
-        elif region == "falloff":
-            focal, fall = np.setdiff1d(focal, idx), np.union1d(fall, idx)
-        else:
-            focal, fall = np.setdiff1d(focal, idx), np.setdiff1d(fall, idx)
-        with self.transaction(f"paint {region} {d.name}"):
-            d.focal = focal.astype(np.int64)
-            d.falloff = fall.astype(np.int64)
-
-    def set_metric(self, key: str | int | Deformer, metric: str) -> None:
-        """Set the distance metric ("space", "edges" or "surface")."""
-        d = self._editable(key, "metric")
-        with self.transaction(f"metric {d.name}"):
-            d.metric = metric
-
-    def set_warp(self, key: str | int | Deformer, warp: Warp | dict) -> None:
-        """Set the warp curve (a Warp, or its ``to_dict()``)."""
-        d = self._editable(key, "warp")
-        w = warp if isinstance(warp, Warp) else Warp.from_dict(warp)
-        with self.transaction(f"warp {d.name}"):
-            d.warp = w
-
-    def set_limits(
-        self, key: str | int | Deformer, max_weight: float | None = None, min_weight: float | None = None
-    ) -> None:
-        """Set the weight limits (claims 5 and 6); None keeps a limit as it is."""
-        d = self._editable(key, "limits")
-        hi = d.max_weight if max_weight is None else max_weight
-        lo = d.min_weight if min_weight is None else min_weight
-        with self.transaction(f"limits {d.name}"):
-            d.set_limits(hi, lo)
-
-    def set_position(self, key: str | int | Deformer, position: Any) -> None:
-        """Set the explicit control position (None: use the control's)."""
-        d = self._editable(key, "position")
-        with self.transaction(f"position {d.name}"):
-            d.position = position
-
-    def set_control(self, key: str | int | Deformer, control: Control | dict | None) -> None:
-        """Give a deformer a control (a Control, its ``to_dict()``, or None)."""
-        e = self._entry(key)
-        ctl = control_from_dict(control) if isinstance(control, dict) else control
-        if ctl is not None and not (hasattr(ctl, "deform") and hasattr(ctl, "position")):
-            raise RigError("a control needs .deform(points) and .position; use falloff.engine.controls")
-        with self.transaction(f"control {e.deformer.name}"):
-            e.deformer.control = ctl
-
-    @contextmanager
-    def edit_control(self, key: str | int | Deformer):
-        """Yield a deformer's control to change in place, as one undo step.
-
-        Examples
-        --------
-        >>> with rig.edit_control("jaw") as joint:
-        ...     joint.rotate(15, (1, 0, 0))
-        """
-        e = self._entry(key)
-        if e.deformer.control is None:
-            raise RigError(f"deformer {e.deformer.name!r} has no control; give it one with rig.set_control()")
-        with self.transaction(f"move {e.deformer.name}"):
-            yield e.deformer.control
-
-    def mirror(self, axis: str = "x", tolerance: float | None = None) -> Mirror:
-        """The mesh's mirror correspondence across its centre plane (cached per axis and tolerance)."""
-        key = (axis, tolerance)
-        m = self._mirrors.get(key)
-        if m is None:
-            m = self._mirrors[key] = mirror_map(self.mesh, axis, tolerance)
-        return m
-
-    def mirror_deformer(
-        self,
-        key: str | int | Deformer,
-        new_name: str | None = None,
-        axis: str = "x",
-        *,
-        tolerance: float | None = None,
-    ) -> str:
-        """Copy a deformer to the other side of the mesh, as one undo step; returns the copy's name.
-
-        Regions and corrections go to the mirror vertices (closest point within ``tolerance``,
-        :func:`falloff.engine.symmetry.mirror_map`); warp, limits and metric are copied; the control
-        is mirrored (a joint's pivot and rotation reflected). ``new_name`` defaults to the name
-        with left and right (``_L`` / ``_R``, ``l_`` / ``r_``) swapped, else ``NAME_mirror``.
-        Raises :class:`SymmetryError` where the mesh is not symmetric under the deformer's regions.
-        """
-        e = self._entry(key)
-        name = new_name or mirrored_name(e.deformer.name, self.names)
-        copy = _mirror_deformer(e.deformer, self.mirror(axis, tolerance), name)
-        with self.transaction(f"mirror {e.deformer.name}"):
-            self.add(copy)
-        return name
-
-    # ------------------------------------------------------------------ explicit weight edits
-    def deformer_weights(self, key: str | int | Deformer) -> np.ndarray:
-        """One deformer's own weights (with its edits, before blending), (n,) float64."""
-        return self._weights_of(self._entry(key).deformer).copy()
-
-    def _edit_indices(self, indices: Any) -> np.ndarray:
-        return as_indices(indices, self.mesh.n_vertices, "edited vertices")
-
-    def set_weights(self, key: str | int | Deformer, indices: Any, values: Any) -> None:
-        """Fix the weights of ``indices`` to ``values`` (a number or one per index), in [0, 1]."""
-        d = self._editable(key, "weights")
-        idx = self._edit_indices(indices)
-        vals = override_values(indices, idx, values)
-        with self.transaction(f"set weights {d.name}"):
-            if len(idx):
-                d.clear_offsets(idx)
-                d.set_overrides(idx, vals)
-
-    def add_weights(self, key: str | int | Deformer, indices: Any, delta: float | Any) -> None:
-        """Add ``delta`` (a number or one per index) to the weights of ``indices``.
-
-        Stored as offsets (kept when the regions change), or as a change of the override where a
-        vertex has one; the result is clamped to [0, 1] when weights are computed.
-        """
-        d = self._editable(key, "weights")
-        idx = self._edit_indices(indices)
-        dv = check_deltas(idx, delta)
-        if not len(idx):
-            return
-        overrides, offsets = shifted_corrections(d.offsets, d.overrides, idx, dv)
-        with self.transaction(f"add weights {d.name}"):
-            if len(overrides[0]):
-                d.set_overrides(*overrides)
-            if len(offsets[0]):
-                d.set_offsets(*offsets)
-
-    def smooth_weights(
-        self, key: str | int | Deformer, indices: Any, strength: float = 0.5, iterations: int = 1
-    ) -> None:
-        """Smooth the weights of a vertex set towards their neighbours' average (Laplacian smoothing).
-
-        Each iteration sets ``w[i] = (1 - strength) * w[i] + strength * mean(w[neighbours of i])``
-        for every ``i`` in the set (neighbours outside the set are read, not changed). The result
-        is stored as overrides of those vertices.
-        """
-        d = self._editable(key, "weights")
-        idx = self._edit_indices(indices)
-        s = check_strength(strength)
-        if int(iterations) < 1 or not len(idx):
-            return
-        new = laplacian_smooth(self.mesh.adjacency, self._weights_of(d), idx, s, int(iterations))
-        with self.transaction(f"smooth weights {d.name}"):
-            d.clear_offsets(idx)
-            d.set_overrides(idx, np.clip(new, 0.0, 1.0))
-
-    def clear_edits(self, key: str | int | Deformer, indices: Any = None) -> None:
-        """Remove explicit weight edits (all, or those of ``indices``)."""
-        d = self._editable(key, "weights")
-        idx = None if indices is None else self._edit_indices(indices)
-        with self.transaction(f"clear edits {d.name}"):
-            d.clear_offsets(idx)
-            d.clear_overrides(idx)
-
     # ------------------------------------------------------------------ weights
     @property
     def stats(self) -> dict[str, int]:
@@ -635,255 +434,5 @@ class Rig(History):
         weights : (n, k) array_like, optional
             Use these weights instead of :meth:`weights`.
         """
-        rest = self.mesh.vertices
-        w = self.weights() if weights is None else np.asarray(weights, dtype=np.float64)
-        if w.shape != (len(rest), len(self._entries)):
-            raise RigError(f"weights must have shape {(len(rest), len(self._entries))}, got {w.shape}")
-        out = np.array(rest, dtype=np.float64, copy=True)
-        for j, e in enumerate(self._entries):
-            ctl = e.deformer.control
-            if ctl is None:
-                continue
-            if hasattr(ctl, "is_identity"):
-                try:
-                    if ctl.is_identity():
-                        continue
-                except NotImplementedError:
-                    pass
-            col = w[:, j]
-            rows = np.flatnonzero(col != 0.0)
-            if not len(rows):
-                continue
-            moved = np.asarray(ctl.deform(rest[rows]), dtype=np.float64)
-            out[rows] += col[rows, None] * (moved - rest[rows])
-        return out
-
-    # ------------------------------------------------------------------ files
-    def to_record(self, *, weights: bool = True) -> RigRecord:
-        """This rig as plain data (what the project file and bake staging write).
-
-        Parameters
-        ----------
-        weights : bool
-            Include each deformer's raw weights, (n_points,) with its fingerprint, and the
-            blended (n_points, n_deformers) matrix. Without them nothing is computed.
-
-        Returns
-        -------
-        RigRecord
-            The deformers are this rig's own objects (not copies): write the record, or copy them
-            before giving them to another rig.
-        """
-        raw = self.raw_weights() if weights else None
-        records = tuple(
-            DeformerRecord(
-                e.deformer,
-                e.color,
-                e.hidden,
-                e.locked,
-                None if raw is None else raw[:, j],
-                None if raw is None else e.deformer.fingerprint(),
-            )
-            for j, e in enumerate(self._entries)
-        )
-        blended = None if raw is None else blend_weights(raw, self._blend, locked=np.array(self.locked, dtype=bool))
-        return RigRecord(self.model, self._blend, records, blended)
-
-    @classmethod
-    def from_record(cls, record: RigRecord, *, source: str | None = None) -> Rig:
-        """The one way to build a rig from stored parts (project files, bake, transfer).
-
-        The deformers are added in one step with no undo history; weights that come with a
-        fingerprint still equal to the deformer's, finite and within [0, 1], seed the cache so
-        nothing is recomputed.
-
-        Parameters
-        ----------
-        record : RigRecord
-        source : str, optional
-            The file the record came from: a deformer that cannot be added (say, a duplicate
-            name) then raises :class:`ProjectFileError` naming it.
-
-        Returns
-        -------
-        Rig
-        """
-        rig = cls(record.model, blend=record.blend)
-        with rig._paused_history(), rig.transaction("open"):  # one step, not one capture of all per add
-            for r in record.deformers:
-                try:
-                    rig.add(r.deformer, color=r.color, hidden=r.hidden, locked=r.locked)
-                except FalloffError as exc:
-                    if source is None:
-                        raise
-                    raise ProjectFileError(
-                        f"{source}: deformer {qclip(r.deformer.name, 80)} cannot be added ({exc})"
-                    ) from None
-        n = rig.mesh.n_vertices
-        for r in record.deformers:
-            w = r.weights
-            if w is None or r.fingerprint is None or np.shape(w) != (n,) or r.deformer.fingerprint() != r.fingerprint:
-                continue
-            if np.all(np.isfinite(w)) and w.min(initial=0) >= 0 and w.max(initial=0) <= 1:
-                rig.cache_weights(r.deformer, w, r.fingerprint)
-        rig.clear_history()
-        return rig
-
-    def save(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> None:
-        """Save as an SQLite project file (atomic; see :mod:`falloff.engine.io.project`).
-
-        Raises
-        ------
-        ProjectFileError
-            See :func:`falloff.engine.io.project.write_record`.
-        """
-        write_record(self.to_record(), path, overwrite=overwrite)
-
-    @classmethod
-    def open(cls, path: str | os.PathLike[str]) -> Rig:
-        """Open a project file written by :meth:`save` (any schema up to ``SCHEMA_VERSION``).
-
-        Raises
-        ------
-        ProjectFileError
-            See :func:`falloff.engine.io.project.read_record`.
-        """
-        return cls.from_record(read_record(path), source=os.fspath(path))
-
-    def skin_mesh(self, resolution: int = 8) -> tuple[Mesh, np.ndarray]:
-        """The triangle mesh and per-vertex blended weights that skinned exports (glTF, USD) write.
-
-        A mesh rig: its mesh and :meth:`weights`. A NURBS surface: its tessellation
-        (``resolution`` quads per knot span), each vertex weighted by the CV weights interpolated
-        with the surface's rational basis, so the skin moves the tessellation as the posed CVs
-        move the surface under translations. A spline curve: a thin tube around it
-        (:meth:`SplineCurve.tube`), weighted the same way.
-
-        Returns
-        -------
-        mesh : Mesh
-        weights : (m, k) float64
-        """
-        W = self.weights()
-        if not is_parametric(self.model):
-            return self.mesh, W
-        tess = self.model.tessellation(resolution) if hasattr(self.model, "shape") else self.model.tube()
-        return tess.mesh, np.clip(tess.interpolate(W), 0.0, 1.0)
-
-    def export_gltf(self, path: str | os.PathLike[str], *, posed: bool = False) -> None:
-        """Write a skinned glTF 2.0 (.glb or .gltf): one joint per deformer, named after it.
-
-        On a parametric model the file holds the tessellated surface (a curve: a thin tube around
-        it), skinned by weights interpolated from the control points with the rational basis
-        (:meth:`skin_mesh`); the per-CV weights themselves go to npz, JSON or Maya.
-        See :func:`falloff.engine.export.write_gltf`.
-        """
-        mesh, W = self.skin_mesh()
-        write_gltf(
-            path,
-            mesh,
-            W,
-            self.names,
-            self._joint_pivots(),
-            self._joint_matrices() if posed else None,
-        )
-
-    def export_html(self, path: str | os.PathLike[str], *, title: str | None = None) -> None:
-        """Write one self-contained HTML page of this rig that opens offline (see :mod:`falloff.engine.io.html`)."""
-        if self.is_parametric:
-            raise RigError(
-                f"the HTML page shows a mesh's regions per vertex; this rig holds a {type(self.model).__name__}: "
-                "export_gltf writes its tessellated surface skinned by the CV weights, which any glTF viewer shows"
-            )
-        write_html(path, self.to_record(), title=title)
-
-    def joint_positions(self) -> np.ndarray:
-        """Where each deformer's joint sits in exports, (k, 3) float64.
-
-        The deformer's control position (explicit ``position``, else ``control.position``); for a
-        deformer with neither, the weight-weighted centroid of its vertices (the mesh centroid if
-        it weighs nothing).
-        """
-        return self._joint_pivots()
-
-    def _joint_pivots(self) -> np.ndarray:
-        out = []
-        for d in self.deformers:
-            p = d.control_position
-            if p is None:
-                w = self._weights_of(d)
-                tot = float(w.sum())
-                p = (w @ self.mesh.vertices) / tot if tot > 0 else self.mesh.centroid
-            out.append(np.asarray(p, dtype=np.float64))
-        return np.array(out, dtype=np.float64).reshape(-1, 3)
-
-    def _joint_matrices(self) -> list[np.ndarray | None]:
-        return [d.control.matrix if getattr(d.control, "kind", None) == "matrix" else None for d in self.deformers]
-
-    def export_weights(self, path: str | os.PathLike[str], format: str | None = None, **kwargs: Any) -> None:
-        """Write the blended weight matrix: ".npz", ".json" or Maya deformerWeights ".xml".
-
-        One row per vertex, or per control point on a parametric model (C order: CV (i, j) of an
-        (nu, nv) net is row ``i * nv + j``, as Maya indexes a NURBS surface's ``cv[i][j]``).
-
-        ``format`` ("npz", "json", "maya") overrides the file extension. Maya options:
-        ``shape`` (shape node name), ``deformer`` (skinCluster name).
-        """
-        fmt = export.weights_format(path, format)
-        w = self.weights()
-        if fmt == "npz":
-            export.write_npz(path, w, self.names, blend=self._blend)
-        elif fmt == "json":
-            export.write_json(path, w, self.names, blend=self._blend)
-        else:
-            kwargs.setdefault("shape", f"{self.mesh.name}Shape")
-            export.write_maya(path, w, self.names, vertices=self.mesh.vertices, **kwargs)
-
-    def export_npz(self, path: str | os.PathLike[str]) -> None:
-        """Deprecated alias of ``export_weights(path, "npz")``, kept so older scripts run."""
-        self.export_weights(path, "npz")
-
-    def export_json(self, path: str | os.PathLike[str]) -> None:
-        """Deprecated alias of ``export_weights(path, "json")``, kept so older scripts run."""
-        self.export_weights(path, "json")
-
-    def export_maya(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
-        """Deprecated alias of ``export_weights(path, "maya", **kwargs)``, kept so older scripts run."""
-        self.export_weights(path, "maya", **kwargs)
-
-    def export_usd(self, path: str | os.PathLike[str]) -> None:
-        """Write a UsdSkel ``.usda``: the mesh, one joint per deformer, jointIndices/jointWeights
-        primvars (see :func:`falloff.engine.io.usd.write_usda`; no USD library needed to write it)."""
-        mesh, W = self.skin_mesh()
-        write_usda(path, mesh, W, self.names, self.joint_positions())
-
-    def import_weights(
-        self, path: str | os.PathLike[str], format: str | None = None, *, create: bool = False
-    ) -> list[str]:
-        """Read a weight matrix (npz, JSON or Maya XML) and set it as explicit weights, one undo step.
-
-        Each column whose name matches a deformer replaces that deformer's weights on every vertex
-        (as overrides). Columns naming no deformer raise :class:`RigError` unless ``create=True``,
-        which adds a deformer for each. Returns the names that were set.
-        """
-        w, names = export.read_weights(path, format, n_vertices=self.mesh.n_vertices)
-        missing = [nm for nm in names if nm not in self.names]
-        if missing and not create:
-            raise RigError(
-                f"{os.fspath(path)} has weights for {missing}, which this rig does not have; "
-                "rename the deformers or pass create=True to add them"
-            )
-        locked = [nm for nm in names if nm in self.names and self.is_locked(nm)]
-        if locked:
-            raise RigError(f"deformers {locked} are locked; unlock them before importing weights")
-        everything = np.arange(self.mesh.n_vertices)
-        with self.transaction(f"import {os.path.basename(os.fspath(path))}"):
-            for j, nm in enumerate(names):
-                if nm not in self.names:
-                    self.add(Deformer(nm, position=self.mesh.centroid))
-                col = np.clip(w[:, j], 0.0, 1.0)
-                d = self[nm]
-                d.clear_offsets()
-                d.clear_overrides()
-                d.set_overrides(everything, col)
-        return list(names)
+        w = self.weights() if weights is None else weights
+        return deform(self.mesh.vertices, w, [e.deformer.control for e in self._entries])

@@ -451,3 +451,18 @@ def test_rig_export_usd_reads_back_with_pixar_usd(tmp_path):
     np.add.at(expected, (np.repeat(np.arange(mesh.n_vertices), 4), joints.ravel()), top.ravel())
     assert np.allclose(dense, expected, atol=1e-6)
     assert np.allclose(dense[:, 1], rig.weights()[:, 0], atol=1e-6)  # the "top" joint carries its weights
+
+
+def test_write_weights_picks_the_format_from_the_extension_or_the_argument(tmp_path):
+    w = np.array([[0.25, 0.75], [1.0, 0.0]])
+    X.write_weights(tmp_path / "a.npz", w, ["p", "q"], blend="anchor")
+    got, names = X.read_weights(tmp_path / "a.npz")
+    np.testing.assert_array_equal(got, w)
+    assert names == ["p", "q"]
+    X.write_weights(tmp_path / "a.txt", w, ["p", "q"], "json")
+    assert json.loads((tmp_path / "a.txt").read_text())["weights"]["q"] == [0.75, 0.0]
+    X.write_weights(tmp_path / "a.xml", w, ["p", "q"], shape="bodyShape")
+    assert ET.parse(tmp_path / "a.xml").getroot().find("weights").get("shape") == "bodyShape"
+    with pytest.raises(ExportError, match="options of the Maya format"):
+        X.write_weights(tmp_path / "b.npz", w, ["p", "q"], shape="bodyShape")
+

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
-from falloff.engine.regions import boundary_mask
+from falloff.engine.regions import boundary_mask, paint
 
 from .geometry import strip
 
@@ -68,3 +68,20 @@ def test_focal_wins_where_regions_overlap(fig5c_strip):
     assert not (ev.regions.focal & ev.regions.falloff).any()
     assert np.allclose(ev.weights[row >= 50], 1.0)
     assert np.allclose(ev.weights, np.minimum(row / 50, 1.0))
+
+
+def test_painting_moves_vertices_between_the_regions():
+    focal, falloff = np.array([0, 1, 2]), np.array([3, 4, 5])
+    f, o = paint(focal, falloff, np.array([2, 3, 9]), "focal")
+    np.testing.assert_array_equal(f, [0, 1, 2, 3, 9])
+    np.testing.assert_array_equal(o, [4, 5])
+    f, o = paint(focal, falloff, np.array([0, 7]), "falloff")
+    np.testing.assert_array_equal(f, [1, 2])
+    np.testing.assert_array_equal(o, [0, 3, 4, 5, 7])
+    f, o = paint(focal, falloff, np.array([1, 4]), "unaffected")  # out of both
+    np.testing.assert_array_equal(f, [0, 2])
+    np.testing.assert_array_equal(o, [3, 5])
+    assert f.dtype == o.dtype == np.int64
+    with pytest.raises(RegionError, match="'focal', 'falloff' or 'unaffected'"):
+        paint(focal, falloff, np.array([1]), "erase")
+

@@ -105,6 +105,44 @@ def read_weights(
 # ----------------------------------------------------------------------------------- npz
 
 
+def write_weights(
+    path: str | os.PathLike[str],
+    weights: Any,
+    names: Sequence[str],
+    format: str | None = None,
+    *,
+    blend: str = "",
+    vertices: Any = None,
+    **maya: Any,
+) -> None:
+    """Write a weight matrix as npz, JSON or Maya XML, by ``format`` or the file extension.
+
+    Parameters
+    ----------
+    path : path
+    weights : (n, k) array_like
+    names : sequence of str
+        (k,) column names.
+    format : {"npz", "json", "maya"}, optional
+        Overrides the extension (:func:`weights_format`).
+    blend : str
+        The blend mode, recorded by npz and JSON.
+    vertices : (n, 3) array_like, optional
+        The points, written by Maya XML's ``<shape>`` element.
+    **maya
+        ``shape``, ``deformer``, ``default_value`` of :func:`write_maya`.
+    """
+    fmt = weights_format(path, format)
+    if fmt != "maya" and maya:
+        raise ExportError(f"{', '.join(sorted(maya))}: options of the Maya format, not of {fmt}")
+    if fmt == "npz":
+        write_npz(path, weights, names, blend=blend)
+    elif fmt == "json":
+        write_json(path, weights, names, blend=blend)
+    else:
+        write_maya(path, weights, names, vertices=vertices, **maya)
+
+
 def write_npz(path: str | os.PathLike[str], weights: Any, names: Sequence[str], *, blend: str = "") -> None:
     """Write ``weights`` (n, k) float64 and ``names`` (k,) str to a compressed .npz (no pickle).
 
