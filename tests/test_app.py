@@ -9,6 +9,7 @@ import base64
 import re
 import subprocess
 import sys
+from datetime import UTC, datetime
 
 import numpy as np
 import pytest
@@ -19,8 +20,10 @@ from falloff.widget.serve import AppError, check_source
 from .geometry import MESHES
 
 
-def uploaded(name: str, data: bytes) -> dict:
-    return {"new": ({"name": name, "type": "", "size": len(data), "content": memoryview(data)},)}
+def upload(app: A.FalloffApp, name: str, data: bytes) -> None:
+    """Choose a file in the page's upload button (the value the browser sends)."""
+    app.upload.value = ({"name": name, "type": "", "size": len(data), "content": memoryview(data),
+                         "last_modified": datetime.now(UTC)},)  # fmt: skip
 
 
 @pytest.fixture
@@ -41,7 +44,7 @@ def test_starts_on_spot_and_saves_next_to_the_user(app, tmp_path):
 
 
 def test_upload_a_mesh(app, tmp_path):
-    app._on_upload(uploaded("My Homer.obj", (MESHES / "homer.obj").read_bytes()))
+    upload(app, "My Homer.obj", (MESHES / "homer.obj").read_bytes())
     homer = Mesh.load(MESHES / "homer.obj")
     assert app.editor.mesh.n_vertices == homer.n_vertices
     np.testing.assert_allclose(app.editor.mesh.vertices, homer.vertices)
@@ -61,13 +64,13 @@ def test_upload_a_mesh(app, tmp_path):
 )
 def test_bad_uploads_say_so_and_keep_the_mesh(app, name, data, says):
     before = app.editor
-    app._on_upload(uploaded(name, data))
+    upload(app, name, data)
     assert says in app.message.value and "falloff-app-error" in app.message.value
     assert app.editor is before
 
 
 def test_an_uploaded_name_cannot_inject_html(app):
-    app._on_upload(uploaded("<img src=x onerror=alert(1)>.txt", b"x"))
+    upload(app, "<img src=x onerror=alert(1)>.txt", b"x")
     assert "<img src=x" not in app.message.value and "&lt;img" in app.message.value
 
 
@@ -164,5 +167,5 @@ def test_a_busy_port_is_refused_and_a_free_one_found():
         s.listen()
         busy = s.getsockname()[1]
         with pytest.raises(AppError, match=f"port {busy} is in use"):
-            S._pick_port(busy)
-    assert S._pick_port(None) >= S.DEFAULT_PORT
+            S.pick_port(busy)
+    assert S.pick_port(None) >= S.DEFAULT_PORT

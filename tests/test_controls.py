@@ -367,13 +367,13 @@ def test_large_point_sets_are_processed_in_blocks_correctly():
         np.testing.assert_allclose(ctl.deform(big), big + t, rtol=0, atol=1e-12)
 
 
-def test_tree_narrowed_search_equals_brute_force(monkeypatch):
-    import falloff.engine.controls.surface as C  # where the surface search reads its threshold
-
+def test_tree_narrowed_search_equals_brute_force():
+    # 60,000 points x 40 triangles is past the 2,000,000 pairs where a KD-tree narrows the search;
+    # 3,000 points at a time stay below it and are compared with every triangle.
     tri = RNG.uniform(-1, 1, size=(40, 3, 3))
-    pts = np.random.default_rng(2).uniform(-3, 3, size=(3000, 3))
-    brute = closest_points_on_triangles(pts, tri)
-    monkeypatch.setattr(C, "_BRUTE_FORCE_PAIRS", 0)
+    pts = np.random.default_rng(2).uniform(-3, 3, size=(60_000, 3))
     tree = closest_points_on_triangles(pts, tri)
-    np.testing.assert_array_equal(tree[0], brute[0])
-    np.testing.assert_array_equal(tree[1], brute[1])
+    for start in range(0, len(pts), 3000):
+        face, bary = closest_points_on_triangles(pts[start : start + 3000], tri)
+        np.testing.assert_array_equal(tree[0][start : start + 3000], face)
+        np.testing.assert_array_equal(tree[1][start : start + 3000], bary)

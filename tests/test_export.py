@@ -1,18 +1,14 @@
 """Exports: glTF 2.0 skins (read back with pygltflib and trimesh, checked by the Khronos validator),
 .npz, JSON and Maya deformerWeights XML.
 
-The validator is the npm package gltf-validator run under Node.js; ``tests/setup_gltf_validator.sh``
-installs it into tests/.node/ (git-ignored). These tests never skip: without node or the package
-they fail and say how to install them.
+The validator is the npm package gltf-validator run under Node.js (``tests/gltf_check.py``); these
+tests never skip: without node or the package they fail and say how to install them.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
-import subprocess
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pygltflib
@@ -23,52 +19,7 @@ from falloff.engine import export as X
 from falloff.engine.controls import MatrixControl
 
 from .geometry import MESHES, grid
-
-HERE = Path(__file__).resolve().parent
-VALIDATOR = HERE / ".node" / "node_modules" / "gltf-validator"
-SETUP = HERE / "setup_gltf_validator.sh"
-
-VALIDATE_JS = """
-const fs = require('fs');
-const validator = require(process.argv[1]);
-const files = process.argv.slice(2);
-(async () => {
-  const out = {};
-  for (const f of files) {
-    const r = await validator.validateBytes(new Uint8Array(fs.readFileSync(f)), {uri: f, maxIssues: 0});
-    out[f] = {errors: r.issues.numErrors, warnings: r.issues.numWarnings,
-              messages: r.issues.messages.map(m => m.severity + ' ' + m.code + ' ' + m.message + ' @' + m.pointer)};
-  }
-  console.log(JSON.stringify(out));
-})().catch(e => { console.error(String(e)); process.exit(2); });
-"""
-
-
-def validate(*paths: Path) -> dict:
-    """Run the Khronos glTF validator on files; returns {path: {errors, warnings, messages}}."""
-    node = shutil.which("node")
-    if node is None:
-        pytest.fail(
-            "Node.js is not installed, but the glTF export test runs the Khronos glTF validator under it: "
-            "install node (>= 18) and npm, then run `sh tests/setup_gltf_validator.sh`"
-        )
-    if not VALIDATOR.is_dir():
-        if shutil.which("npm") is None:
-            pytest.fail(
-                "the glTF validator is missing and npm is not installed; install npm and run "
-                "`sh tests/setup_gltf_validator.sh`"
-            )
-        done = subprocess.run(["sh", str(SETUP)], capture_output=True, text=True, timeout=300)
-        if done.returncode != 0 or not VALIDATOR.is_dir():
-            pytest.fail(
-                f"could not install gltf-validator with `sh tests/setup_gltf_validator.sh`:\n"
-                f"{done.stdout}\n{done.stderr}"
-            )
-    run = subprocess.run(
-        [node, "-e", VALIDATE_JS, str(VALIDATOR), *map(str, paths)], capture_output=True, text=True, timeout=120
-    )
-    assert run.returncode == 0, f"gltf-validator failed to run:\n{run.stderr}"
-    return {Path(k): v for k, v in json.loads(run.stdout).items()}
+from .gltf_check import read_accessor, validate
 
 
 @pytest.fixture(scope="module")
@@ -100,16 +51,6 @@ def rig() -> Rig:
     return r
 
 
-def _decode(gltf: pygltflib.GLTF2, accessor: int, blob: bytes) -> np.ndarray:
-    """Read an accessor by the glTF spec (independent of falloff's own reader)."""
-    acc = gltf.accessors[accessor]
-    view = gltf.bufferViews[acc.bufferView]
-    comps = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}[acc.type]
-    dt = {5121: "<u1", 5123: "<u2", 5125: "<u4", 5126: "<f4"}[acc.componentType]
-    start = (view.byteOffset or 0) + (acc.byteOffset or 0)
-    return np.frombuffer(blob, dtype=dt, count=acc.count * comps, offset=start).reshape(acc.count, comps)
-
-
 def _dense(joints: np.ndarray, weights: np.ndarray, n_joints: int) -> np.ndarray:
     out = np.zeros((len(joints), n_joints))
     for slot in range(joints.shape[1]):
@@ -129,18 +70,18 @@ def test_gltf_skin_reads_back_with_pygltflib(rig, tmp_path):
     names = [g.nodes[j].name for j in skin.joints]
     assert names == ["falloff_root", "left", "right", "mid"]
     prim = g.meshes[0].primitives[0]
-    pos = _decode(g, prim.attributes.POSITION, blob)
+    pos = read_accessor(g, prim.attributes.POSITION, blob)
     np.testing.assert_array_equal(pos, rig.mesh.vertices.astype(np.float32))
-    np.testing.assert_array_equal(_decode(g, prim.indices, blob).reshape(-1, 3), rig.mesh.faces)
-    joints = _decode(g, prim.attributes.JOINTS_0, blob).astype(int)
-    weights = _decode(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
+    np.testing.assert_array_equal(read_accessor(g, prim.indices, blob).reshape(-1, 3), rig.mesh.faces)
+    joints = read_accessor(g, prim.attributes.JOINTS_0, blob).astype(int)
+    weights = read_accessor(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
     np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-6)
     # Anchor mode, at most 4 influences here (root + 3): the file holds [rest, w_left, w_right, w_mid].
     w = rig.weights()
     expect = np.c_[np.clip(1 - w.sum(axis=1), 0, 1), w]
     np.testing.assert_allclose(_dense(joints, weights, 4), expect, atol=1e-6)
     # Joints sit at their control positions; inverse bind matrices undo that.
-    ibm = _decode(g, skin.inverseBindMatrices, blob).reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major
+    ibm = read_accessor(g, skin.inverseBindMatrices, blob).reshape(-1, 4, 4).transpose(0, 2, 1)  # column-major
     pivots = np.array([[0, 0, 0], [0.2, 0.5, 0], [1.8, 0.5, 0], [1.0, 0.5, 0]])
     for j, node_index in enumerate(skin.joints):
         t = np.array(g.nodes[node_index].translation or [0, 0, 0])
@@ -178,14 +119,14 @@ def test_posed_gltf_skins_to_the_rig_deformation(rig, tmp_path):
 
     blob = base64.b64decode(g.buffers[0].uri.split(",", 1)[1])
     prim = g.meshes[0].primitives[0]
-    joints = _decode(g, prim.attributes.JOINTS_0, blob).astype(int)
-    weights = _decode(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
-    ibm = _decode(g, g.skins[0].inverseBindMatrices, blob).reshape(-1, 4, 4).transpose(0, 2, 1)
+    joints = read_accessor(g, prim.attributes.JOINTS_0, blob).astype(int)
+    weights = read_accessor(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
+    ibm = read_accessor(g, g.skins[0].inverseBindMatrices, blob).reshape(-1, 4, 4).transpose(0, 2, 1)
     scene = trimesh.load(path, force="scene", process=False)
     names = [g.nodes[j].name for j in g.skins[0].joints]
     world = np.array([scene.graph.get(n)[0] for n in names])
     skinning = world @ ibm
-    rest = np.c_[_decode(g, prim.attributes.POSITION, blob).astype(np.float64), np.ones(len(joints))]
+    rest = np.c_[read_accessor(g, prim.attributes.POSITION, blob).astype(np.float64), np.ones(len(joints))]
     out = np.zeros((len(rest), 4))
     for slot in range(4):
         out += weights[:, slot, None] * np.einsum("nij,nj->ni", skinning[joints[:, slot]], rest)

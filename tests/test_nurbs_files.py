@@ -17,8 +17,8 @@ from falloff.engine.export import read_json, read_maya, read_npz
 from falloff.engine.store import project_info
 from pxr import Usd, UsdGeom
 
+from .gltf_check import read_accessor, validate
 from .nurbs_geometry import circle_arc_curve, half_cylinder
-from .test_export import _decode, validate
 
 
 def _surface_rig() -> Rig:
@@ -103,9 +103,9 @@ def _skin(path):
     g = pygltflib.GLTF2().load(path)
     blob = g.binary_blob() if str(path).endswith(".glb") else base64.b64decode(g.buffers[0].uri.split(",", 1)[1])
     prim = g.meshes[0].primitives[0]
-    pos = _decode(g, prim.attributes.POSITION, blob).astype(np.float64)
-    joints = _decode(g, prim.attributes.JOINTS_0, blob).astype(int)
-    weights = _decode(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
+    pos = read_accessor(g, prim.attributes.POSITION, blob).astype(np.float64)
+    joints = read_accessor(g, prim.attributes.JOINTS_0, blob).astype(int)
+    weights = read_accessor(g, prim.attributes.WEIGHTS_0, blob).astype(np.float64)
     names = [g.nodes[j].name for j in g.skins[0].joints]
     dense = np.zeros((len(pos), len(names)))
     for s in range(4):

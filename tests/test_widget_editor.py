@@ -163,7 +163,7 @@ def test_display_modes_and_readout(editor):
     assert r["d_focal"] == ev.d_focal[i] and r["d_falloff"] == ev.d_falloff[i]
     assert r["raw"] == pytest.approx(ev.d_falloff[i] / (ev.d_focal[i] + ev.d_falloff[i]))
     assert r["warped"] == pytest.approx(Warp.cubic()(r["raw"]))
-    ed._hover(ed.mesh.vertices[i], None)
+    ed.viewport.screen_move.uv = uv_of(ndc_of_vertex(ed, i))  # the mouse over vertex i
     ed.wait()
     assert f"vertex {i}" in ed.readout.value and "D_focal" in ed.readout.value
 
@@ -184,7 +184,7 @@ def test_deformed_mode_follows_the_control(editor):
     assert ed.viewport.control_marker.visible
     np.testing.assert_allclose(ed.viewport.control_marker.position, pivot + [0, 0, 0.2], atol=1e-9)
     ed.pose_sliders[2].value = 0.3
-    ed._commit_txn()
+    ed.span.commit()
     assert ed.rig.history[-1] == "move d" and ed.rig.history.count("move d") == 1  # one drag, one step
     ed.set_display("regions")
     ed.wait()
@@ -200,7 +200,7 @@ def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
     for y in (0.4, 0.3, 0.2):
         ed.curve.drag_point(2, 0.5, y, final=False)
         assert ed.rig["d"].warp.points[2, 1] == y  # the rig follows while dragging
-    ed.curve._on_drag_end(ed.curve.handles, {})
+    ed.curve.drag_point(2, 0.5, 0.2, final=True)  # the mouse released where it was
     assert ed.rig.history == ["warp d", "warp curve"]
     ed.wait()
     rgb = ed.viewport.last_colors
@@ -297,7 +297,7 @@ def test_a_failing_mouse_handler_shows_in_the_status_line(editor, monkeypatch):
     def broken(ndc):
         raise RuntimeError("picking failed")
 
-    monkeypatch.setattr(ed, "_pick", broken)
+    monkeypatch.setattr(ed.gestures, "pick", broken)
     ed.viewport.screen_down.uv = uv_of([0.0, 0.0])  # must not raise into the widget machinery
     assert "picking failed" in ed.status.value
     monkeypatch.undo()

@@ -14,7 +14,7 @@ from falloff.widget import WeightEditor
 from falloff.widget import colors as C
 
 from .geometry import MESHES, grid
-from .test_widget_editor import gesture, plane_rig, uv_of
+from .test_widget_editor import gesture, ndc_of_vertex, plane_rig, uv_of
 
 HOMER = MESHES / "homer.obj"
 
@@ -57,7 +57,7 @@ def test_deformed_display_paints_what_is_shown(editor):
     # hover highlights the displayed vertex
     ed.viewport.screen_move.uv = uv_of(ndc_of(ed, shown[[target]])[0])
     ed.wait()
-    assert ed._hover_vertex == target and ed.viewport.hover_marker.visible
+    assert f"vertex {target}" in ed.readout.value and ed.viewport.hover_marker.visible
     np.testing.assert_allclose(ed.viewport.hover_marker.position, shown[target], atol=1e-9)
     # a marquee round the displayed vertex selects it
     ed.set_tool("marquee")
@@ -91,7 +91,7 @@ def test_pose_sliders_follow_the_control_after_undo_redo_and_code(editor):
     ed.set_control_kind("matrix")
     rz = ed.pose_sliders[5]
     rz.value = 30.0
-    ed._commit_txn()
+    ed.span.commit()
     assert ed.rig.history[-1] == "move d"
     ed.undo()
     assert rz.value == 0.0 and ed.rig[0].control.is_identity()
@@ -105,7 +105,7 @@ def test_pose_sliders_follow_the_control_after_undo_redo_and_code(editor):
     assert ed.rig[0].control.is_identity() and all(s.value == 0 for s in ed.pose_sliders)
     # a number typed into the field poses the joint
     ed.pose.fields[4].value = 12.5
-    ed._commit_txn()
+    ed.span.commit()
     np.testing.assert_allclose(P.control_pose(ed.rig[0].control)[1], [0, 12.5, 0], atol=1e-9)
     assert ed.pose_sliders[4].value == pytest.approx(12.5)
     # fine mode: the slider spans +-10 degrees round its value
@@ -266,8 +266,9 @@ def test_warp_change_refreshes_the_readout(editor):
     ed = editor
     ed.rig.set_regions("d", focal=[220], falloff=np.arange(ed.mesh.n_vertices))
     w = ed.rig.deformer_weights("d")
-    i = int(np.flatnonzero((w > 0.2) & (w < 0.8))[0])
-    ed._hover(ed.mesh.vertices[i], None)
+    inner = np.setdiff1d(np.arange(ed.mesh.n_vertices), ed.mesh.boundary_edges)  # a mouse on the rim may miss
+    i = int(inner[(w[inner] > 0.2) & (w[inner] < 0.8)][0])
+    ed.viewport.screen_move.uv = uv_of(ndc_of_vertex(ed, i))  # the mouse over vertex i
     ed.wait()
     before = ed.readout.value
     ed.curve.set_preset("linear")

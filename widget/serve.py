@@ -63,7 +63,12 @@ def _port_free(port: int) -> bool:
     return True
 
 
-def _pick_port(port: int | None) -> int:
+def pick_port(port: int | None) -> int:
+    """The port to serve on: ``port`` if it is free, else the first free one from ``DEFAULT_PORT``.
+
+    Raises :class:`AppError` when ``port`` is in use or none of the 100 ports from
+    ``DEFAULT_PORT`` is free.
+    """
     if port is not None:
         if not _port_free(port):
             raise AppError(f"port {port} is in use; pass another with --port, or leave it out to take a free one")
@@ -140,7 +145,7 @@ def serve(
     if importlib.util.find_spec("voila") is None:
         raise AppError("falloff app needs Voila: pip install 'falloff[lab]' (or pip install voila)")
     path = check_source(source)
-    port = _pick_port(port)
+    port = pick_port(port)
     warm()
     with tempfile.TemporaryDirectory(prefix="falloff-app-") as tmp:
         folder = Path(tmp)
