@@ -31,9 +31,10 @@ from .errors import (
     WarpError,
 )
 from .mesh import Mesh
-from .nurbs import NurbsSurface, SplineCurve
+from .nurbs import NurbsSurface
 from .regions import Regions, resolve_regions
 from .rig import Rig
+from .spline import SplineCurve
 from .warp import Warp
 from .weights import Evaluation
 

@@ -1,7 +1,7 @@
 """What a Rig can hold: a triangle mesh, or a parametric model weighed on its control points.
 
 - :class:`~falloff.engine.mesh.Mesh`: the points are its vertices, the metrics are the mesh's.
-- :class:`~falloff.engine.nurbs.NurbsSurface` and :class:`~falloff.engine.nurbs.SplineCurve`: the
+- :class:`~falloff.engine.nurbs.NurbsSurface` and :class:`~falloff.engine.spline.SplineCurve`: the
   points are the control points (``model.net``, a :class:`~falloff.engine.cvnet.ControlNet`), the
   metrics are those of ``docs/PARAMETRIC.md``.
 """
@@ -11,9 +11,10 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from .errors import NurbsFileError
+from .errors import NurbsError, NurbsFileError
 from .mesh import Mesh
-from .nurbs import NurbsSurface, SplineCurve
+from .nurbs import NurbsSurface
+from .spline import SplineCurve
 
 #: A model a Rig holds.
 Model = Mesh | NurbsSurface | SplineCurve
@@ -39,3 +40,13 @@ def coerce_model(obj: Any) -> Model | None:
                 raise
             return SplineCurve.load(obj)
     return Mesh.coerce(obj)
+
+
+def model_from_dict(d: Any) -> NurbsSurface | SplineCurve:
+    """A parametric model from its :meth:`to_dict` form."""
+    kind = d.get("kind") if isinstance(d, dict) else None
+    if kind == "nurbs_surface":
+        return NurbsSurface.from_dict(d)
+    if kind == "spline_curve":
+        return SplineCurve.from_dict(d)
+    raise NurbsError(f"unknown parametric model kind {kind!r}; expected 'nurbs_surface' or 'spline_curve'")

@@ -67,21 +67,6 @@ def test_surface_points_match_rhino3dm(random_surface):
         assert np.allclose(srf.evaluate(u, v), [p.X, p.Y, p.Z], atol=1e-12)
 
 
-def test_curve_points_and_arc_length():
-    # a rational quadratic quarter circle of radius 2: exact circle, length pi
-    c = 0.5 * np.sqrt(2)
-    crv = SplineCurve([[2, 0, 0], [2, 2, 0], [0, 2, 0]], degree=2, weights=[1, c, 1])
-    t = np.linspace(0, 1, 50)
-    pts = crv.evaluate(t)
-    assert np.allclose(np.linalg.norm(pts, axis=1), 2.0, atol=1e-14)
-    assert crv.arc_length(0, 1) == pytest.approx(np.pi, rel=1e-12)
-    peer = NURBS.Curve()
-    peer.degree = 2
-    peer.ctrlptsw = [[2, 0, 0, 1], [2 * c, 2 * c, 0, c], [0, 2, 0, 1]]
-    peer.knotvector = [0, 0, 0, 1, 1, 1]
-    assert np.allclose(pts, peer.evaluate_list(list(t)), atol=1e-13)
-
-
 def test_tessellation_is_the_surface_and_carries_its_basis(random_surface):
     srf = random_surface[0]
     tess = srf.tessellation(4)

@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import FalloffError, ProjectFileError
-from ..model import is_parametric
-from ..nurbs import NurbsSurface, SplineCurve, model_from_dict
+from ..model import is_parametric, model_from_dict
+from ..nurbs import NurbsSurface
+from ..spline import SplineCurve
 
 #: The schema of a project on a parametric model (mesh projects stay at 1).
 PARAMETRIC_SCHEMA = 2
