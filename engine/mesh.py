@@ -9,36 +9,28 @@ front walks over. A mesh is immutable: its caches never go stale.
 
 from __future__ import annotations
 
-import io
 import itertools
-import json
 import os
 import warnings
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
-from urllib.parse import unquote
 
 import numpy as np
 import scipy.sparse as sp
 import trimesh
 from scipy.spatial import cKDTree
 
-from ._files import check_regular, read_regular
-from .errors import EmptyMeshError, MeshError, MeshFileError, clip
+from .errors import EmptyMeshError, MeshError, MeshFileError
 from .fmm import EdgeMarcher, Marcher
 from .graph import EdgeGraph
-from .meshfile import check_mesh_bytes
+from .meshfile import read_mesh_file
 
 #: Meshes shipped inside the package (``Mesh.example(name)``).
 EXAMPLES = ("spot",)
 
 _UIDS = itertools.count(1)
-_READABLE = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
-_SELF_CONTAINED = (".obj", ".ply", ".stl", ".off")
-#: Largest mesh file read (bytes).
-MAX_FILE_BYTES = 1 << 33
 #: Largest coordinate magnitude and smallest bounding-box diagonal accepted: inside this range every
 #: metric is scale-free (tested from 1e-30 to 1e40); outside, squared lengths overflow or underflow.
 MAX_COORDINATE = 1e40
@@ -51,22 +43,6 @@ def import_open3d() -> Any:
     import open3d
 
     return open3d
-
-
-def _check_gltf_uris(path: Path) -> None:
-    """Refuse a .gltf whose buffers or images name a FIFO, a device or a folder (trimesh would block)."""
-    try:
-        doc = json.loads(read_regular(path, "mesh file", MeshFileError, MAX_FILE_BYTES))
-    except (ValueError, RecursionError):
-        return  # not JSON: trimesh says what is wrong
-    if not isinstance(doc, dict):
-        return
-    for key in ("buffers", "images"):
-        items = doc.get(key)
-        for item in items if isinstance(items, list) else ():
-            uri = item.get("uri") if isinstance(item, dict) else None
-            if isinstance(uri, str) and uri and not uri.startswith("data:"):
-                check_regular(path.parent / unquote(uri), f"file named by {path.name}", MeshFileError)
 
 
 class DegenerateFacesWarning(UserWarning):
@@ -188,55 +164,10 @@ class Mesh(EdgeGraph):
             If the file is missing, of an unknown format, or holds no triangle geometry.
         """
         p = Path(path)
-        if not os.path.lexists(p) or os.path.isdir(p):
-            what = " (it is a folder)" if os.path.isdir(p) else ""
-            raise MeshFileError(f"no mesh file at {clip(str(p))!r}{what}: check the path")
-        ext = p.suffix.lower()
-        if ext not in _READABLE:
-            raise MeshFileError(
-                f"{clip(p.name)}: unknown mesh format {clip(p.suffix, 40)!r}; falloff reads {', '.join(_READABLE)}"
-            )
-        source: Any = str(p)
-        if ext in _SELF_CONTAINED:  # read once, checked, and parsed from memory (no second open)
-            data = read_regular(p, "mesh file", MeshFileError, MAX_FILE_BYTES)
-            check_mesh_bytes(data, ext, p.name)
-            source = io.BytesIO(data)
-        else:  # glTF may name other files beside it: trimesh opens them, after these checks
-            check_regular(p, "mesh file", MeshFileError)
-            if ext == ".gltf":
-                _check_gltf_uris(p)
-        try:
-            # process=False keeps vertices exactly as stored, so painted indices stay valid.
-            loaded = trimesh.load(
-                source,
-                file_type=ext[1:],
-                process=False,
-                maintain_order=True,
-                skip_materials=True,
-                **({} if isinstance(source, str) else {"resolver": None}),
-            )
-        except Exception as exc:  # trimesh raises many kinds of errors on broken files
-            raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
-        if isinstance(loaded, trimesh.Scene):
-            try:
-                geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
-                loaded = trimesh.util.concatenate(geoms) if len(geoms) > 1 else geoms[0] if geoms else None
-            except Exception as exc:  # a damaged scene graph (bad transforms, buffers)
-                raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
-            if loaded is None:
-                raise MeshFileError(f"{p.name}: the file holds no triangle mesh")
-        if isinstance(loaded, trimesh.PointCloud):  # vertices only: a point cloud ("space" metric)
-            faces: Any = ()
-        elif isinstance(loaded, trimesh.Trimesh):
-            faces = loaded.faces
-        else:
-            kind = type(loaded).__name__
-            raise MeshFileError(f"{p.name}: holds a {kind}, not a triangle mesh")
-        if len(loaded.vertices) == 0:
-            raise EmptyMeshError(f"{p.name}: the file has no vertices")
+        vertices, faces = read_mesh_file(p)
         try:
             # A file name's undecodable bytes (surrogateescape) would make a name no file can store.
-            mesh = cls(loaded.vertices, faces, name=os.fsencode(p.stem).decode("utf-8", "replace"))
+            mesh = cls(vertices, faces, name=os.fsencode(p.stem).decode("utf-8", "replace"))
         except MeshError as exc:
             raise type(exc)(f"{p.name}: {exc}") from None
         mesh.source = str(p)

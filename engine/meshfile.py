@@ -1,4 +1,5 @@
-"""Checks of text mesh files (OBJ, ASCII PLY, OFF) before trimesh parses them.
+"""Reading mesh files: the checks of text files (OBJ, ASCII PLY, OFF) before trimesh parses them,
+and :func:`read_mesh_file`, which loads any format falloff reads with vertices in file order.
 
 trimesh reads what a file holds and stops where it ends: an ASCII PLY or OFF file cut short
 loads as a smaller mesh, an OBJ face index 0 becomes a degenerate face. These checks hold a file
@@ -9,11 +10,25 @@ inside the file. They run on the bytes, before anything is allocated from a decl
 
 from __future__ import annotations
 
+import io
+import json
+import os
 import re
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote
 
 import numpy as np
+import trimesh
 
-from .errors import MeshFileError, clip
+from ._files import check_regular, read_regular
+from .errors import EmptyMeshError, MeshFileError, clip
+
+#: The mesh formats falloff reads; the first four are read once into memory and checked.
+READABLE = (".obj", ".ply", ".stl", ".off", ".gltf", ".glb")
+_SELF_CONTAINED = (".obj", ".ply", ".stl", ".off")
+#: Largest mesh file read (bytes).
+MAX_FILE_BYTES = 1 << 33
 
 __all__ = ["check_mesh_bytes"]
 
@@ -218,3 +233,87 @@ def _check_off(data: bytes, name: str) -> None:
             raise _damaged(
                 f"{name}: face {j} declares {k} vertices but lists {len(toks) - 1}; the file is damaged or cut short"
             )
+
+
+def read_mesh_file(path: str | os.PathLike[str]) -> tuple[np.ndarray, Any]:
+    """Read a mesh file (OBJ, PLY, STL, OFF, glTF/GLB) through trimesh, keeping vertex order.
+
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    vertices : (n, 3) float64
+    faces : (m, 3) int64, or () for a point cloud
+
+    Raises
+    ------
+    MeshFileError
+        If the file is missing, of an unknown format, damaged, or holds no triangle geometry
+        (:class:`EmptyMeshError` when it has no vertices).
+    """
+    p = Path(path)
+    if not os.path.lexists(p) or os.path.isdir(p):
+        what = " (it is a folder)" if os.path.isdir(p) else ""
+        raise MeshFileError(f"no mesh file at {clip(str(p))!r}{what}: check the path")
+    ext = p.suffix.lower()
+    if ext not in READABLE:
+        raise MeshFileError(
+            f"{clip(p.name)}: unknown mesh format {clip(p.suffix, 40)!r}; falloff reads {', '.join(READABLE)}"
+        )
+    source: Any = str(p)
+    if ext in _SELF_CONTAINED:  # read once, checked, and parsed from memory (no second open)
+        data = read_regular(p, "mesh file", MeshFileError, MAX_FILE_BYTES)
+        check_mesh_bytes(data, ext, p.name)
+        source = io.BytesIO(data)
+    else:  # glTF may name other files beside it: trimesh opens them, after these checks
+        check_regular(p, "mesh file", MeshFileError)
+        if ext == ".gltf":
+            _check_gltf_uris(p)
+    try:
+        # process=False keeps vertices exactly as stored, so painted indices stay valid.
+        loaded = trimesh.load(
+            source,
+            file_type=ext[1:],
+            process=False,
+            maintain_order=True,
+            skip_materials=True,
+            **({} if isinstance(source, str) else {"resolver": None}),
+        )
+    except Exception as exc:  # trimesh raises many kinds of errors on broken files
+        raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
+    if isinstance(loaded, trimesh.Scene):
+        try:
+            geoms = [g for g in loaded.dump() if isinstance(g, trimesh.Trimesh)]
+            loaded = trimesh.util.concatenate(geoms) if len(geoms) > 1 else geoms[0] if geoms else None
+        except Exception as exc:  # a damaged scene graph (bad transforms, buffers)
+            raise MeshFileError(f"{p.name}: cannot be read as a mesh ({type(exc).__name__}: {exc})") from None
+        if loaded is None:
+            raise MeshFileError(f"{p.name}: the file holds no triangle mesh")
+    if isinstance(loaded, trimesh.PointCloud):  # vertices only: a point cloud ("space" metric)
+        faces: Any = ()
+    elif isinstance(loaded, trimesh.Trimesh):
+        faces = loaded.faces
+    else:
+        kind = type(loaded).__name__
+        raise MeshFileError(f"{p.name}: holds a {kind}, not a triangle mesh")
+    if len(loaded.vertices) == 0:
+        raise EmptyMeshError(f"{p.name}: the file has no vertices")
+    return np.asarray(loaded.vertices, dtype=np.float64), faces
+
+
+def _check_gltf_uris(path: Path) -> None:
+    """Refuse a .gltf whose buffers or images name a FIFO, a device or a folder (trimesh would block)."""
+    try:
+        doc = json.loads(read_regular(path, "mesh file", MeshFileError, MAX_FILE_BYTES))
+    except (ValueError, RecursionError):
+        return  # not JSON: trimesh says what is wrong
+    if not isinstance(doc, dict):
+        return
+    for key in ("buffers", "images"):
+        items = doc.get(key)
+        for item in items if isinstance(items, list) else ():
+            uri = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(uri, str) and uri and not uri.startswith("data:"):
+                check_regular(path.parent / unquote(uri), f"file named by {path.name}", MeshFileError)
