@@ -94,26 +94,6 @@ class NurbsSurface(Parametric):
 
     # ------------------------------------------------------------------ description
     @property
-    def control_points(self) -> np.ndarray:
-        """(nu, nv, 3) control net, read-only."""
-        return self._P
-
-    @property
-    def weights(self) -> np.ndarray:
-        """(nu, nv) rational weights, read-only."""
-        return self._w
-
-    @property
-    def degree(self) -> tuple[int, int]:
-        """The polynomial degrees ``(p, q)`` in u and v."""
-        return self._degree
-
-    @property
-    def knots(self) -> tuple[np.ndarray, np.ndarray]:
-        """Full knot vectors (nu + p + 1,), (nv + q + 1,)."""
-        return self._knots
-
-    @property
     def shape(self) -> tuple[int, int]:
         """(nu, nv) control points along u and v."""
         return self._P.shape[:2]  # type: ignore[return-value]

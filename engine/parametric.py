@@ -156,11 +156,35 @@ class Parametric:
     """What NurbsSurface and SplineCurve share: points, net, copies, files."""
 
     name: str
+    _P: np.ndarray
+    _w: np.ndarray
+    _degree: Any
+    _knots: Any
+
+    @property
+    def control_points(self) -> np.ndarray:
+        """The control points, read-only: (nu, nv, 3) on a surface, (k, 3) on a curve."""
+        return self._P
+
+    @property
+    def weights(self) -> np.ndarray:
+        """The rational weights, read-only: (nu, nv) on a surface, (k,) on a curve."""
+        return self._w
+
+    @property
+    def degree(self) -> Any:
+        """The polynomial degree: ``(p, q)`` in u and v on a surface, an int on a curve."""
+        return self._degree
+
+    @property
+    def knots(self) -> Any:
+        """Full knot vectors: ``((nu + p + 1,), (nv + q + 1,))`` on a surface, ``(k + degree + 1,)`` on a curve."""
+        return self._knots
 
     @property
     def points(self) -> np.ndarray:
         """(n, 3) control points in C order: the points a deformer weighs."""
-        return self.control_points.reshape(-1, 3)  # type: ignore[attr-defined]
+        return self._P.reshape(-1, 3)
 
     @property
     def n_points(self) -> int:
@@ -170,7 +194,7 @@ class Parametric:
     @property
     def is_rational(self) -> bool:
         """True if the rational weights are not all equal."""
-        w = self.weights  # type: ignore[attr-defined]
+        w = self._w
         return bool(np.ptp(w) > 0)
 
     @cached_property

@@ -56,26 +56,6 @@ class SplineCurve(Parametric):
         self.name = name or "curve"
 
     @property
-    def control_points(self) -> np.ndarray:
-        """(k, 3) control polygon, read-only."""
-        return self._P
-
-    @property
-    def weights(self) -> np.ndarray:
-        """(k,) rational weights, read-only."""
-        return self._w
-
-    @property
-    def degree(self) -> int:
-        """The polynomial degree."""
-        return self._degree
-
-    @property
-    def knots(self) -> np.ndarray:
-        """Full knot vector (k + degree + 1,)."""
-        return self._knots
-
-    @property
     def domain(self) -> tuple[float, float]:
         """The parameter interval ``(t_min, t_max)`` the curve is defined on."""
         return bspline.domain(self._knots, self._degree)
