@@ -37,7 +37,7 @@ from .pose import PosePanel
 from .redraw import Redraw
 from .scheduler import Coalescer
 from .view import View
-from .viewport import Viewport
+from .viewport import DRAW_FACES, Viewport
 
 DISPLAYS, TOOLS, HELP = layout.DISPLAYS, layout.TOOLS, layout.HELP
 
@@ -86,6 +86,10 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         Where the camera looks from (towards the mesh's centre) at the start and on Reset view.
     symmetry : "x", "y", "z" or None
         Mirror every edit across the mesh's centre plane normal to that axis (toggle: X key).
+    draw_faces : int or None
+        Draw at most about this many triangles (default 250,000): a larger mesh is drawn with a
+        level of detail made of its own vertices (a CPU-rendered frame costs its triangle count);
+        painting, picking and the weights still use every vertex. None draws every face.
 
     Attributes
     ----------
@@ -129,6 +133,7 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         antialias: bool = False,
         view: Any = (0.0, 0.0, 1.0),
         symmetry: str | None = None,
+        draw_faces: int | None = DRAW_FACES,
     ) -> None:
         self.rig = _as_rig(model)
         if len(self.rig) == 0:
@@ -153,7 +158,9 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         self._hover_vertex: int | None = None
         #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
         self.events: collections.deque = collections.deque(maxlen=400)
-        self.viewport = Viewport(self.display_mesh, width=width, height=height, antialias=antialias, view=view)
+        self.viewport = Viewport(
+            self.display_mesh, width=width, height=height, antialias=antialias, view=view, max_faces=draw_faces
+        )
         if self.net_view is not None:
             self.net_view.attach(self.viewport)
         self.view = View(self)

@@ -11,7 +11,6 @@ import time
 from typing import Any
 
 import numpy as np
-from falloff.engine import Mesh
 from falloff.engine import paint as P
 from falloff.engine import selection as S
 
@@ -62,14 +61,13 @@ class Redraw:
         self._show_control_marker(positions is not None or self.tool == "pivot")
         shown = self.gestures._shown
         if positions is not None:
-            normals = Mesh(positions, self.display_mesh.faces).vertex_normals
             with vp.geometry.hold_sync():
-                vp.set_positions(positions, normals)
+                vp.set_positions(positions)
                 vp.set_colors(rgb)
             self.gestures.set_shown(positions)
         elif shown is not None:
             with vp.geometry.hold_sync():
-                vp.set_positions(self.display_mesh.vertices, self.display_mesh.vertex_normals)
+                vp.set_positions(None)
                 vp.set_colors(rgb)
             self.gestures.set_shown(None)
         else:

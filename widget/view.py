@@ -173,6 +173,12 @@ class View:
         if ed.symmetry:
             parts.append(f"symmetry {ed.symmetry.upper()}")
         parts.append(f"{ed.mesh.n_vertices:,} " + ("vertices" if ed.net_view is None else "control points"))
+        lod = ed.viewport.lod
+        if lod.reduced:  # say so: the wireframe shows the drawn triangles, not the model's
+            parts.append(
+                f"<span title='draw_faces=None draws every face'>drawn with {len(lod.faces):,} of "
+                f"{lod.n_model_faces:,} faces</span>"
+            )
         if ed.active is not None:
             lock = " <span style='color:#c00'>(locked)</span>" if ed.active_locked() else ""
             parts.append(f"editing <b>{ed.active}</b>{lock}")

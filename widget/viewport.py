@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import pythreejs as p3
 from falloff.engine import selection
+from falloff.engine.lod import level_of_detail, vertex_normals
 
 if TYPE_CHECKING:
     from falloff.engine import Mesh
@@ -23,6 +24,10 @@ if TYPE_CHECKING:
 #: The screen plane is this many times larger than the view, so every mouse position hits it.
 PLANE_OVERSIZE = 2.0
 BACKGROUND = "#eef0f3"
+#: Most triangles drawn by default. Without a GPU (WebGL on the CPU) a frame costs about its
+#: triangle count (ogre's 124k: ~100 ms; a 655k-vertex sphere's 1.3M: 0.5-1 s), and at a few
+#: hundred thousand most are below a pixel. Larger meshes are drawn with a level of detail.
+DRAW_FACES = 250_000
 
 
 def _quat_look(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> list[float]:
@@ -65,6 +70,10 @@ class Viewport:
         The rest mesh (positions, faces, normals).
     width, height : int
         Canvas size in pixels.
+    max_faces : int or None
+        Draw at most about this many triangles (:func:`falloff.engine.lod.level_of_detail`: a
+        subset of the mesh's own vertices); None draws every face. Picking, painting and the
+        weights always use the whole mesh.
     """
 
     def __init__(
@@ -74,6 +83,7 @@ class Viewport:
         height: int = 520,
         antialias: bool = False,
         view: Any = (0.0, 0.0, 1.0),
+        max_faces: int | None = DRAW_FACES,
     ) -> None:
         self.mesh = mesh
         v = np.asarray(view, dtype=np.float64).reshape(3)
@@ -82,13 +92,17 @@ class Viewport:
         self.view = v / np.linalg.norm(v)
         self.width, self.height = int(width), int(height)
         n = mesh.n_vertices
-        self.position_attr = p3.BufferAttribute(array=np.asarray(mesh.vertices, dtype=np.float32))
-        self.normal_attr = p3.BufferAttribute(array=np.asarray(mesh.vertex_normals, dtype=np.float32))
+        #: what is drawn: the whole mesh, or a level of detail over a subset of its vertices
+        self.lod = level_of_detail(mesh, max_faces)
+        self._drawn = self.lod.vertices if self.lod.reduced else None
+        self.position_attr = p3.BufferAttribute(array=self._take(mesh.vertices).astype(np.float32))
+        self.normal_attr = p3.BufferAttribute(array=self._take(mesh.vertex_normals).astype(np.float32))
         # colors travel as normalized bytes: a quarter of float32's size on every recolor
         self.last_colors = np.full((n, 3), 0.8, dtype=np.float32)
         self.colors_sent = 0
-        self.color_attr = p3.BufferAttribute(array=np.full((n, 3), 204, dtype=np.uint8), normalized=True)
-        index = p3.BufferAttribute(array=np.asarray(mesh.faces, dtype=np.uint32).ravel())
+        k = len(self.lod.vertices)
+        self.color_attr = p3.BufferAttribute(array=np.full((k, 3), 204, dtype=np.uint8), normalized=True)
+        index = p3.BufferAttribute(array=np.asarray(self.lod.faces, dtype=np.uint32).ravel())
         self.geometry = p3.BufferGeometry(
             attributes={
                 "position": self.position_attr,
@@ -276,26 +290,40 @@ class Viewport:
         return np.c_[(p[:, 0] + 1) * 0.5 * self.width, (1 - p[:, 1]) * 0.5 * self.height]
 
     # ------------------------------------------------------------------ drawing
+    def _take(self, per_vertex: np.ndarray) -> np.ndarray:
+        """The rows of a per-vertex (n, ...) array that are drawn."""
+        a = np.asarray(per_vertex)
+        return a if self._drawn is None else a[self._drawn]
+
     def set_colors(self, rgb: np.ndarray) -> bool:
         """Recolor the mesh with (n, 3) RGB in [0, 1] (a whole new array: in-place edits do not sync).
 
-        Colours travel as bytes (3 per vertex, a quarter of float32), and not at all when they did
-        not change (a dab that changed nothing, a redraw after a hidden deformer's edit). Returns
-        True when new colours were sent.
+        Colours travel as bytes (3 per drawn vertex, a quarter of float32), and not at all when
+        they did not change (a dab that changed nothing, a redraw after a hidden deformer's edit).
+        Returns True when new colours were sent.
         """
         rgb = np.asarray(rgb, dtype=np.float32)
         self.last_colors = rgb
-        data = np.ascontiguousarray(np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8))
+        data = np.ascontiguousarray(np.clip(np.rint(self._take(rgb) * 255.0), 0, 255).astype(np.uint8))
         if np.array_equal(data, self.color_attr.array):
             return False
         self.color_attr.array = data
         self.colors_sent += 1
         return True
 
-    def set_positions(self, positions: np.ndarray, normals: np.ndarray) -> None:
-        """Move the vertices (deformed display) with matching normals, in one message."""
+    def set_positions(self, positions: np.ndarray | None) -> None:
+        """Move the vertices to (n, 3) ``positions`` (the deformed display; None: the rest mesh).
+
+        The normals are those of the drawn surface (:func:`falloff.engine.lod.vertex_normals`);
+        positions and normals go in one message.
+        """
+        if positions is None:
+            pos, normals = self._take(self.mesh.vertices), self._take(self.mesh.vertex_normals)
+        else:
+            pos = self._take(positions)
+            normals = vertex_normals(pos, self.lod.faces)
         with self.geometry.hold_sync():
-            self.position_attr.array = np.ascontiguousarray(positions, dtype=np.float32)
+            self.position_attr.array = np.ascontiguousarray(pos, dtype=np.float32)
             self.normal_attr.array = np.ascontiguousarray(normals, dtype=np.float32)
 
     def set_outline(self, ndc_points: np.ndarray | None, closed: bool = True) -> None:

@@ -112,8 +112,7 @@ def test_brush_latency_on_ogre(lab, browser, artifacts):
                 kernel_ms.append((draws[0] - downs[-1]) * 1000)
         assert browser_ms, "no dab ever changed the canvas"
         # the same dabs timed inside the page (no screenshots while they run)
-        n_vertices = p.value("editor.mesh.n_vertices")
-        p.page.evaluate(HOOK_JS, n_vertices * 3)  # a colour buffer holds >= 3 bytes per vertex
+        p.page.evaluate(HOOK_JS, p.value("len(editor.viewport.lod.vertices)") * 3)  # 3 bytes per drawn vertex
         frame_ms, upload_ms = [], []
         _, px2 = visible_points(p, [(0.0, 0.2), (-0.08, 0.0), (0.08, -0.3), (0.0, -0.1), (-0.05, 0.45)])
         for xy in px2:
@@ -212,7 +211,8 @@ def test_editor_latency_on_ogre(lab, browser, artifacts):
         p.run(HELPERS)
         settle(p)
         n = p.value("editor.mesh.n_vertices")
-        p.page.evaluate(HOOK_JS, n * 3)
+        drawn = p.value("len(editor.viewport.lod.vertices)")
+        p.page.evaluate(HOOK_JS, drawn * 3)  # a colour buffer: 3 bytes per drawn vertex
         p.page.evaluate(HOOK_UP_JS)
         take = lambda: p.page.evaluate("window.__falloffLatency.take()")  # noqa: E731
         p.click_button("falloff-mode", "Paint")
@@ -271,7 +271,7 @@ def test_editor_latency_on_ogre(lab, browser, artifacts):
             "vertices": n,
             "ms": {k: [None if v is None else round(v) for v in vs] for k, vs in out.items()},
             "median_ms": {k: _median(vs) for k, vs in out.items()},
-            "colour_bytes_per_upload": 3 * n,
+            "colour_bytes_per_upload": 3 * drawn,
             "colour_uploads": sent,
             "note": "in-page: input event (press; for the curve one drag step) -> first colour/position upload "
             "after it -> next animation frame; None: nothing was uploaded (nothing changed on screen)",
@@ -306,7 +306,8 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         settle(p)
         opened_s = time.monotonic() - t0
         n = p.value("editor.mesh.n_vertices")
-        p.page.evaluate(HOOK_JS, n * 3)
+        drawn = p.value("len(editor.viewport.lod.vertices)")
+        p.page.evaluate(HOOK_JS, drawn * 3)  # a colour buffer: 3 bytes per drawn vertex
         p.click_button("falloff-mode", "Paint")
         _, px = visible_points(p, [(0.0, 0.2), (-0.2, 0.0), (0.2, -0.2)])
         frame_ms, kernel_ms, upload_ms = [], [], []
@@ -330,6 +331,8 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         report = {
             "mesh": "icosphere(8)",
             "vertices": n,
+            "drawn_vertices": drawn,
+            "drawn_faces": p.value("len(editor.viewport.lod.faces)"),
             "open_and_first_draw_s": round(opened_s, 1),
             "in_page_press_to_colours_uploaded_ms": upload_ms,
             "in_page_press_to_frame_ms": frame_ms,

@@ -1,0 +1,161 @@
+"""What a viewport draws: a level of detail made of the mesh's own vertices, and vertex normals.
+
+A viewport on a CPU renderer (WebGL on SwiftShader: cloud hubs, CI) spends its frame on
+triangles: the 1.3M faces of a 655k-vertex sphere take 0.5-1 s to draw, although at 640 x 480
+most of them are smaller than a pixel. :func:`level_of_detail` clusters the vertices on a grid
+(vertex clustering, Rossignac and Borrel 1993) and keeps, per cell, the *original* vertex nearest
+the cell's mean, so what is drawn at a kept vertex is exactly the model's value there: colours
+``rgb[lod.vertices]``, deformed positions ``positions[lod.vertices]``. A cell never joins
+vertices of different connected parts (two fingers stay two). The model itself is untouched:
+painting, picking and weights use every vertex.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import MeshError
+from .mesh import Mesh
+
+#: Grid refinements tried before settling for the last one (each one a few tenths of a second at 655k).
+_TRIES = 5
+
+
+@dataclass(frozen=True)
+class LevelOfDetail:
+    """The drawn surface: a subset of the mesh's vertices and faces over them.
+
+    Attributes
+    ----------
+    vertices : (k,) int64
+        Indices of the mesh vertices drawn (all of them, in order, when nothing was reduced).
+    faces : (f, 3) int64
+        Triangles over ``vertices`` (values in ``[0, k)``), oriented as the faces they replace.
+    n_model_faces : int
+        The mesh's own face count (for the status line: "drawn with f of n faces").
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    n_model_faces: int
+
+    @property
+    def reduced(self) -> bool:
+        """True when fewer faces are drawn than the mesh has."""
+        return len(self.faces) < self.n_model_faces
+
+
+def level_of_detail(mesh: Mesh, max_faces: int | None) -> LevelOfDetail:
+    """At most about ``max_faces`` triangles that look like ``mesh`` (None: the mesh as it is).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The model's surface.
+    max_faces : int or None
+        The drawing budget. A mesh within it is drawn whole.
+
+    Raises
+    ------
+    MeshError
+        ``max_faces`` is not a positive number.
+
+    Returns
+    -------
+    LevelOfDetail
+        ``vertices`` (k,) original vertex indices, ``faces`` (f, 3) over them, f <= ``max_faces``
+        (or the coarsest grid tried, when even that has more faces).
+    """
+    n, m = mesh.n_vertices, mesh.n_faces
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if max_faces is not None and not max_faces >= 1:
+        raise MeshError(f"max_faces must be a positive number of triangles (or None: draw every face), got {max_faces}")
+    if max_faces is None or m <= max_faces or n == 0:
+        return LevelOfDetail(np.arange(n, dtype=np.int64), faces, m)
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    area = float(mesh.face_areas.sum())
+    # a surface of area A cut by cells of side h fills about 1.5 A / h^2 cells, each about 2 faces
+    h = np.sqrt(3.0 * area / max_faces) if area > 0 else float(mesh.scale) / np.sqrt(max_faces)
+    best = None
+    for _ in range(_TRIES):
+        best = _cluster(v, faces, mesh.components, max(h, 1e-300), mesh.vertex_normals)
+        got = len(best.faces)
+        if got <= max_faces:
+            break
+        h *= np.sqrt(got / max_faces) * 1.05
+    return LevelOfDetail(best.vertices, best.faces, m)
+
+
+def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, normals: np.ndarray) -> LevelOfDetail:
+    """One vertex per (grid cell, connected part); faces whose corners fall in three cells.
+
+    A face that folds over (its normal against its corners' surface normals: a sliver where the
+    kept vertices cross) is dropped, so the drawn surface has no back faces turned outwards.
+    """
+    cell = np.floor((v - v.min(axis=0)) / h).astype(np.int64)
+    parts = np.asarray(parts, dtype=np.int64)
+    dims = [int(c) + 1 for c in cell.max(axis=0)] + [int(parts.max()) + 1]
+    if float(np.prod(np.asarray(dims, dtype=np.float64))) < 2.0**62:  # one integer key per cell: a fast unique
+        key = ((cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]) * dims[3] + parts
+        _, cluster = np.unique(key, return_inverse=True)
+    else:
+        _, cluster = np.unique(np.column_stack([cell, parts]), axis=0, return_inverse=True)
+    cluster = cluster.ravel()
+    k = int(cluster.max()) + 1
+    counts = np.bincount(cluster, minlength=k).astype(np.float64)
+    mean = np.column_stack([np.bincount(cluster, weights=v[:, j], minlength=k) for j in range(3)]) / counts[:, None]
+    # the member nearest its cell's mean stands for the cell
+    d = np.einsum("ij,ij->i", v - mean[cluster], v - mean[cluster])
+    order = np.lexsort((d, cluster))
+    first = np.r_[True, cluster[order][1:] != cluster[order][:-1]]
+    rep = order[first]  # rep[c]: the vertex standing for cluster c (clusters come out sorted)
+    cf = cluster[faces]
+    keep = (cf[:, 0] != cf[:, 1]) & (cf[:, 1] != cf[:, 2]) & (cf[:, 0] != cf[:, 2])
+    cf = cf[keep]
+    s = np.sort(cf, axis=1)
+    if k < 2_000_000:  # one integer per triangle (k**3 < 2**63): a fast unique
+        _, once = np.unique((s[:, 0] * k + s[:, 1]) * k + s[:, 2], return_index=True)
+    else:
+        _, once = np.unique(s, axis=0, return_index=True)
+    cf = cf[np.sort(once)]
+    tri = v[rep[cf]]
+    face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    along = np.einsum("ij,ij->i", face_n, normals[rep[cf]].sum(axis=1))
+    return LevelOfDetail(rep.astype(np.int64), cf[along > 0], len(faces))
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Area-weighted unit vertex normals of a surface given as arrays (a moved mesh, say).
+
+    The same normals as :attr:`Mesh.vertex_normals`, without building a Mesh (whose checks and
+    caches a redraw of deformed positions does not need).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+
+    Returns
+    -------
+    (n, 3) float64
+        Zero where no face touches a vertex.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    n = len(v)
+    acc = np.zeros((n, 3))
+    if len(f):
+        a, b = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
+        # the cross product written out: np.cross is several times slower on long arrays
+        cross = (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        )
+        idx = f.T.ravel()
+        for j in range(3):
+            acc[:, j] = np.bincount(idx, weights=np.tile(cross[j], 3), minlength=n)
+    norm = np.linalg.norm(acc, axis=1, keepdims=True)
+    return np.divide(acc, norm, out=np.zeros_like(acc), where=norm > 0)
