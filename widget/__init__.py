@@ -9,5 +9,6 @@ The editor is a view and a controller of a :class:`falloff.engine.Rig`; it holds
 from __future__ import annotations
 
 from .editor import WeightEditor
+from .state import EditorStateError
 
-__all__ = ["WeightEditor"]
+__all__ = ["EditorStateError", "WeightEditor"]

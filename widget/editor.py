@@ -19,7 +19,6 @@ from typing import Any
 
 import ipywidgets as W
 import numpy as np
-import traitlets as T
 from falloff.engine import Deformer, FalloffError, Mesh, NurbsSurface, Rig, SplineCurve, Warp
 from falloff.engine import paint as P
 from falloff.engine import selection as S
@@ -36,6 +35,7 @@ from .panel import DeformerPanel
 from .pose import PosePanel
 from .redraw import Redraw
 from .scheduler import Coalescer
+from .state import EditorState
 from .view import View
 from .viewport import DRAW_FACES, Viewport
 
@@ -67,7 +67,7 @@ def _as_rig(model: Any) -> Rig:
     )
 
 
-class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
+class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, EditorState, W.VBox):
     """A notebook widget that edits a Rig's deformers with the mouse and the keyboard.
 
     Parameters
@@ -98,9 +98,12 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
     active : str or None
         The deformer being painted.
     mode, tool, target, op, display, brush : str
-        The editor's state (linked to its buttons); set them or call the ``set_*`` methods.
+        The editor's state, traitlets linked to their buttons (:mod:`.state`): set them (the
+        toolbar follows; a value the editor lacks raises ``EditorStateError``) or call ``set_*``.
     brush_value, brush_strength, brush_softness : float
         The weight brushes' value, strength and soft edge, in [0, 1].
+    symmetry : str or None
+        The mirror axis ("x", "y", "z") or None; the Symmetry button follows.
 
     Examples
     --------
@@ -110,16 +113,6 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
     """
 
     TOOLS = TOOLS
-    mode = T.Unicode("orbit")
-    tool = T.Unicode("brush")
-    target = T.Unicode("focal")
-    op = T.Unicode("add")
-    display = T.Unicode("regions")
-    brush = T.Unicode("regions")
-    brush_value = T.Float(1.0)
-    brush_strength = T.Float(0.5)
-    brush_softness = T.Float(0.5)
-    symmetry = T.Unicode(None, allow_none=True)
 
     def __init__(
         self,
@@ -156,6 +149,7 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         self.stroke_samples = 0
         self.draws = 0
         self._hover_vertex: int | None = None
+        self._axis = "x"  # the Symmetry button's axis (the last one set)
         #: (time.perf_counter(), event) of the last mouse events and redraws, for diagnostics
         self.events: collections.deque = collections.deque(maxlen=400)
         self.viewport = Viewport(
@@ -213,7 +207,8 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         self.gradations_box.observe(lambda c: self.set_gradations(c["new"]), names="value")
         self.wire_box.observe(lambda c: self.viewport.set_wireframe(c["new"]), names="value")
         self.radius.observe(lambda c: self._show_radius(), names="value")
-        self.symmetry_button.observe(lambda c: self.set_symmetry("x" if c["new"] else None), names="value")
+        self.observe(lambda c: self._on_symmetry(c["new"]), names="symmetry")
+        self.symmetry_button.observe(lambda c: self.set_symmetry(self._axis if c["new"] else None), names="value")
         self._show_radius()
 
     # ================================================================== controller: state
@@ -270,18 +265,23 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, W.VBox):
         self.request_recompute()
 
     def set_symmetry(self, axis: str | None) -> None:
-        """Mirror every edit across the centre plane normal to ``axis`` ("x", "y", "z"; None: off)."""
+        """Mirror every edit across the centre plane normal to ``axis`` ("x", "y", "z"; None: off).
+
+        Like ``editor.symmetry = axis``, but a bad axis shows its error in the status line
+        instead of raising, and the Symmetry button stays as it was.
+        """
+        try:
+            self.symmetry = axis or None
+        except FalloffError as exc:
+            self._show_error(exc)
+        self.symmetry_button.value = bool(self.symmetry)
+
+    def _on_symmetry(self, axis: str | None) -> None:
         if axis:
-            try:
-                m = self.rig.mirror(axis)
-            except FalloffError as exc:
-                self._show_error(exc)
-                return
-            self._note(m.describe())
-        self.symmetry = axis or None
-        self.symmetry_button.value = bool(axis)
-        if axis:
+            self._axis = axis
             self.symmetry_button.description = f"Symmetry {axis.upper()}"
+            self._note(self.rig.mirror(axis).describe())
+        self.symmetry_button.value = bool(axis)
         self._update_status()
 
     def mirror(self) -> Any:
