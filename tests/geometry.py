@@ -9,6 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import trimesh
+from scipy.spatial import ConvexHull, Delaunay
 
 #: The repository's own copies of the real test meshes (credits in data/meshes/README.md).
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
@@ -116,7 +118,6 @@ def thin_disk(radius: float = 1.0, thickness: float = 0.05, rings: int = 30, sec
 
 def icosphere(subdivisions: int = 6):
     """A unit icosphere (trimesh's): 40,962 vertices at 6 subdivisions."""
-    import trimesh
 
     s = trimesh.creation.icosphere(subdivisions=subdivisions)
     V = np.asarray(s.vertices, dtype=np.float64)
@@ -145,7 +146,6 @@ def jittered_square(spacing: float = 0.05, jitter: float = 0.3, seed: int = 0):
 
     Returns vertices (n, 3) with z = 0 and faces (m, 3).
     """
-    from scipy.spatial import Delaunay
 
     rng = np.random.default_rng(seed)
     xs = np.linspace(0.0, 1.0, int(round(1.0 / spacing)) + 1)
@@ -168,7 +168,6 @@ def obtuse_flat(n: int = 600, seed: int = 0):
     Built as a Delaunay triangulation of points in a stretched square (x scaled by 8), then
     squashed back: a Delaunay mesh of an anisotropic point set is badly shaped once unstretched.
     """
-    from scipy.spatial import Delaunay
 
     rng = np.random.default_rng(seed)
     P = rng.uniform(0.0, 1.0, (n, 2))
@@ -187,7 +186,6 @@ def twisted_sphere(n: int = 4000, twist: float = 4.0, seed: int = 0):
 
     Returns vertices (n, 3) and faces (m, 3).
     """
-    from scipy.spatial import ConvexHull
 
     rng = np.random.default_rng(seed)
     P = rng.normal(size=(n, 3))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import re
+import socket
 import subprocess
 import sys
 from datetime import UTC, datetime
@@ -15,6 +16,7 @@ import numpy as np
 import pytest
 from falloff.engine import Mesh, Rig, cli
 from falloff.widget import app as A
+from falloff.widget import serve as S
 from falloff.widget.serve import AppError, check_source
 
 from .geometry import MESHES
@@ -158,10 +160,6 @@ def test_warm_compiles_the_kernels():
 
 
 def test_a_busy_port_is_refused_and_a_free_one_found():
-    import socket
-
-    from falloff.widget import serve as S
-
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         s.listen()

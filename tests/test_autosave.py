@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, ProjectFileError, Rig
+from falloff.widget import WeightEditor
 from falloff.widget.autosave import Autosave
 
 from .geometry import grid
@@ -197,10 +198,6 @@ def test_a_killed_kernel_loses_at_most_the_last_max_delay_seconds(tmp_path):
 
 def test_editor_autosave_wires_rig_changes_to_the_project_file(tmp_path):
     """WeightEditor(autosave=path): an edit made through the editor's rig lands in the file."""
-    import time
-
-    from falloff.engine import Mesh, Rig
-    from falloff.widget import WeightEditor
 
     path = tmp_path / "auto.falloff"
     editor = WeightEditor(Mesh.example("spot"), autosave=path, autosave_delay=0.05, autosave_max_delay=0.2)

@@ -9,9 +9,11 @@ middle of the batch and checks that every output is still right.
 from __future__ import annotations
 
 import functools
+import io
 import json
 import os
 import shutil
+import sqlite3
 import warnings
 from pathlib import Path
 
@@ -177,7 +179,6 @@ def test_every_format_holds_the_recomputed_weights(projects, expected, tmp_path)
 
 def test_weights_are_recomputed_not_copied_from_the_project(projects, expected, tmp_path):
     """A project whose stored weights are stale (edited elsewhere) still bakes the right weights."""
-    import sqlite3
 
     p = Path(shutil.copy(projects["charlie"], tmp_path / "charlie.falloff"))
     con = sqlite3.connect(p)
@@ -318,8 +319,6 @@ def test_deformer_groups_cover_every_deformer_once():
 
 
 def test_progress_line_counts_done_failed_remaining():
-    import io
-
     s = io.StringIO()
     bar = Progress(3, stream=s)
     bar.update(BakeResult("a", "a", "baked"))

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import trimesh
 from falloff.engine import Deformer, Mesh, Rig, export
 from falloff.engine.cli import main
 
@@ -72,8 +73,6 @@ def test_usage_errors_exit_2(library, tmp_path, capsys):
 
 
 def test_target_mesh_option(library, tmp_path, capsys):
-    import trimesh
-
     v, f, _, _ = grid(30, 30)
     target = tmp_path / "dense.ply"
     trimesh.Trimesh(v, f, process=False).export(target)

@@ -3,16 +3,17 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
+from falloff.engine import Deformer, Mesh, RegionError, Warp, distance_field, resolve_regions
 from falloff.engine.errors import WarpError
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from .geometry import MESHES, cylinder_strip, grid, point_to_polyline, strip, thin_disk
+from .geometry import cylinder_strip, grid, point_to_polyline, strip, thin_disk
 
 METRICS = ("space", "edges", "surface")
 
@@ -206,11 +207,10 @@ def test_to_dict_round_trip_and_fingerprint(fig5c_strip):
 
 
 @pytest.mark.parametrize("name", ["woody", "spot", "homer", "cheburashka", "fandisk", "stanford-bunny", "ogre"])
-def test_real_meshes_give_sane_weights(name):
-    m = Mesh.load(MESHES / f"{name}.obj")
+def test_real_meshes_give_sane_weights(name, real_mesh):
+    m = real_mesh(name)
     c = int(np.argmax(np.bincount(m.components)))
     seed = np.flatnonzero(m.components == c)[0]
-    from falloff.engine import distance_field
 
     d = distance_field(m, [seed], "surface")
     r = np.quantile(d[np.isfinite(d)], 0.1)
@@ -224,12 +224,11 @@ def test_real_meshes_give_sane_weights(name):
         assert w[inner].mean() > w[outer].mean()
 
 
-def test_real_mesh_weights_match_exact_geodesic_weights():
+def test_real_mesh_weights_match_exact_geodesic_weights(real_mesh):
     """Weights from our surface metric vs weights built from a peer's exact geodesics."""
     import pygeodesic.geodesic as geodesic
 
-    m = Mesh.load(MESHES / "fandisk.obj")
-    from falloff.engine import distance_field
+    m = real_mesh("fandisk")
 
     d = distance_field(m, [100], "surface")
     r = np.quantile(d, 0.2)
@@ -269,8 +268,6 @@ def random_mesh_and_regions(draw):
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(random_mesh_and_regions())
 def test_weights_are_finite_and_bounded_on_random_meshes(case):
-    import warnings
-
     P, F, focal, falloff, metric, warp, hi, lo = case
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

@@ -8,8 +8,9 @@ import pytest
 import scipy.sparse.csgraph as csgraph
 from falloff.engine import Mesh, MetricError, RegionError, distance_field
 from falloff.engine.distance import distances_at
+from falloff.engine.regions import boundary_mask
 
-from .geometry import MESHES, cylinder_strip, great_circle, grid, icosphere, strip
+from .geometry import cylinder_strip, great_circle, grid, icosphere, strip
 
 
 @pytest.fixture(scope="module")
@@ -40,8 +41,8 @@ def test_surface_cuts_through_triangles_edges_do_not():
     assert (d_edges[far] / exact[far]).max() > 1.05
 
 
-def test_edges_matches_scipy_dijkstra():
-    m = Mesh.load(MESHES / "homer.obj")
+def test_edges_matches_scipy_dijkstra(real_mesh):
+    m = real_mesh("homer")
     ours = distance_field(m, [5, 500, 3000], "edges")
     peer = csgraph.dijkstra(m.graph, indices=[5, 500, 3000], min_only=True)
     assert np.allclose(ours, peer)
@@ -62,7 +63,6 @@ def test_surface_from_a_cap_boundary_on_a_sphere(sphere40k):
     V = sphere40k.vertices
     polar = great_circle(V, 0)
     cap = polar < 0.5
-    from falloff.engine.regions import boundary_mask
 
     b = boundary_mask(sphere40k, cap, ~cap)
     d = distance_field(sphere40k, b, "surface")
@@ -71,8 +71,8 @@ def test_surface_from_a_cap_boundary_on_a_sphere(sphere40k):
     assert (np.abs(d[out] - exact[out]) / exact[out]).mean() <= 0.01
 
 
-def test_surface_on_an_irregular_scan_matches_exact_geodesics():
-    m = Mesh.load(MESHES / "stanford-bunny.obj")
+def test_surface_on_an_irregular_scan_matches_exact_geodesics(real_mesh):
+    m = real_mesh("stanford-bunny")
     src = np.array([0])
     exact, _ = geodesic.PyGeodesicAlgorithmExact(m.vertices, m.faces).geodesicDistances(src, None)
     d = distance_field(m, src, "surface")
@@ -141,8 +141,8 @@ def test_initial_distances_offset_the_sources():
         distance_field(m, [0, 1], "surface", initial=[0.1])
 
 
-def test_distances_at_targets_equal_the_full_field():
-    m = Mesh.load(MESHES / "fandisk.obj")
+def test_distances_at_targets_equal_the_full_field(real_mesh):
+    m = real_mesh("fandisk")
     targets = np.arange(0, m.n_vertices, 7)
     for metric in ("space", "edges", "surface"):
         full = distance_field(m, [10, 20], metric)

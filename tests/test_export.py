@@ -7,7 +7,10 @@ tests never skip: without node or the package they fail and say how to install t
 
 from __future__ import annotations
 
+import base64
 import json
+import os
+import stat
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -17,8 +20,9 @@ import trimesh
 from falloff.engine import Deformer, ExportError, FalloffError, Mesh, ProjectFileError, Rig
 from falloff.engine import export as X
 from falloff.engine.controls import MatrixControl
+from falloff.engine.export import skin_influences
 
-from .geometry import MESHES, grid
+from .geometry import grid, strip
 from .gltf_check import read_accessor, validate
 
 
@@ -115,7 +119,6 @@ def test_posed_gltf_skins_to_the_rig_deformation(rig, tmp_path):
     path = tmp_path / "posed.gltf"
     rig2.export_gltf(path, posed=True)
     g = pygltflib.GLTF2().load(path)
-    import base64
 
     blob = base64.b64decode(g.buffers[0].uri.split(",", 1)[1])
     prim = g.meshes[0].primitives[0]
@@ -156,7 +159,7 @@ def test_top_four_influences_renormalized(tmp_path):
     assert np.all(joints[zero_slots] == 0)  # unused slots point at joint 0 with weight 0
 
 
-def test_gltf_files_pass_the_khronos_validator(rig, tmp_path):
+def test_gltf_files_pass_the_khronos_validator(rig, tmp_path, real_mesh):
     files = {
         "rest.glb": lambda p: rig.export_gltf(p),
         "rest.gltf": lambda p: rig.export_gltf(p),
@@ -166,7 +169,7 @@ def test_gltf_files_pass_the_khronos_validator(rig, tmp_path):
     with posed.edit_control("left") as j:
         j.rotate(45, (0, 1, 1)).translate((1, 2, 3))
     files["posed2.glb"] = lambda p: posed.export_gltf(p, posed=True)
-    woody = Mesh.load(MESHES / "woody.obj")
+    woody = real_mesh("woody")
     v = woody.vertices
     many = Rig(
         woody,
@@ -337,9 +340,6 @@ def test_bad_weight_files(rig, tmp_path):
 
 
 def test_written_files_get_ordinary_permissions(rig, tmp_path):
-    import os
-    import stat
-
     mask = os.umask(0o022)
     os.umask(mask)
     expect = 0o666 & ~mask
@@ -359,12 +359,7 @@ def test_written_files_get_ordinary_permissions(rig, tmp_path):
 
 def test_rig_export_usd_reads_back_with_pixar_usd(tmp_path):
     """Rig.export_usd: pxr reads the skeleton and the top-4 influences of the blended weights."""
-    from falloff.engine import Deformer, Mesh, Rig
-    from falloff.engine.controls import MatrixControl
-    from falloff.engine.export import skin_influences
     from pxr import Usd, UsdSkel
-
-    from .geometry import strip
 
     V, F, col, row = strip()
     mesh = Mesh(V, F)

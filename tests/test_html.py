@@ -6,6 +6,7 @@ The page itself (drawing, hover, pose sliders) is tested in Chromium: tests/brow
 from __future__ import annotations
 
 import base64
+import importlib.util
 import json
 import re
 from pathlib import Path
@@ -17,8 +18,6 @@ from falloff.engine.controls import MatrixControl
 from falloff.engine.errors import ExportError
 from falloff.engine.io import html as H
 from falloff.widget import colors as C
-
-from .geometry import MESHES
 
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
@@ -109,9 +108,9 @@ def test_user_text_cannot_break_out_of_the_page(tmp_path):
     assert data["deformers"][0]["name"] == evil and data["title"] == "<b>{{DATA}}</b>"
 
 
-def test_page_is_self_contained(tmp_path):
+def test_page_is_self_contained(tmp_path, real_mesh):
     out = tmp_path / "spot.html"
-    rig = Rig(Mesh.load(MESHES / "homer.obj"))
+    rig = Rig(real_mesh("homer"))
     z = rig.mesh.vertices[:, 1]
     rig.add("top", focal=z > np.quantile(z, 0.9), falloff=(z > np.quantile(z, 0.6)) & (z <= np.quantile(z, 0.9)))
     rig.export_html(out)
@@ -135,7 +134,6 @@ def test_bad_targets_give_export_errors(tmp_path, monkeypatch):
 @pytest.mark.parametrize("name", ["fig5c", "fig5e"])
 def test_shipped_figure_pages_are_current(name):
     """docs/fig5c.html and fig5e.html hold the weights docs/figures_html.py computes now."""
-    import importlib.util
 
     spec = importlib.util.spec_from_file_location("figures_html", DOCS / "figures_html.py")
     mod = importlib.util.module_from_spec(spec)

@@ -11,6 +11,8 @@ import venv
 import zipfile
 from pathlib import Path
 
+import falloff.engine
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -63,6 +65,4 @@ def test_wheel_installs_and_imports_in_a_fresh_venv(tmp_path):
 
 
 def test_editable_install_imports_from_the_work_tree():
-    import falloff.engine
-
     assert Path(falloff.engine.__file__).resolve().parent == ROOT / "engine"

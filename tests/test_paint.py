@@ -11,7 +11,7 @@ from falloff.engine import controls as C
 from falloff.engine import paint as P
 from falloff.engine import selection as S
 
-from .geometry import MESHES, grid
+from .geometry import grid
 
 
 @pytest.fixture
@@ -124,8 +124,8 @@ def test_pose_read_back_matches_the_sliders_order():
     assert P.rest_of(lat).is_identity()
 
 
-def test_pick_on_the_deformed_copy_maps_back_to_rest():
-    homer = Mesh.load(MESHES / "homer.obj")
+def test_pick_on_the_deformed_copy_maps_back_to_rest(real_mesh):
+    homer = real_mesh("homer")
     shown = homer.vertices @ C.rotation_matrix(40, (0, 1, 0)).T + [0.3, 0.1, 0.0]
     face = 1234
     bary = np.array([0.2, 0.5, 0.3])

@@ -442,10 +442,8 @@ def test_deform_with_explicit_weights(mesh, rig):
 # ---------------------------------------------------------------------------- real mesh
 
 
-def test_real_mesh_rig(tmp_path):
-    from .geometry import MESHES
-
-    mesh = Mesh.load(MESHES / "woody.obj")
+def test_real_mesh_rig(tmp_path, real_mesh):
+    mesh = real_mesh("woody")
     v = mesh.vertices
     top = np.flatnonzero(v[:, 1] > np.quantile(v[:, 1], 0.9))
     band = np.flatnonzero((v[:, 1] > np.quantile(v[:, 1], 0.6)) & (v[:, 1] <= np.quantile(v[:, 1], 0.9)))

@@ -144,8 +144,8 @@ def test_rig_mirror_deformer_on_homer(homer):
     assert rig.names == ["hand_L"]
 
 
-def test_mirror_deformer_refuses_an_asymmetric_mesh():
-    bunny = Mesh.load(MESHES / "stanford-bunny.obj")
+def test_mirror_deformer_refuses_an_asymmetric_mesh(real_mesh):
+    bunny = real_mesh("stanford-bunny")
     rig = Rig(bunny)
     rig.add(Deformer("ear", focal=np.flatnonzero(bunny.vertices[:, 1] > np.percentile(bunny.vertices[:, 1], 90))))
     with pytest.raises(SymmetryError, match="not symmetric"):

@@ -9,6 +9,7 @@ fraction (FIG. 5C) between the transferred boundaries.
 
 from __future__ import annotations
 
+import falloff.engine.transfer as transfer_module
 import numpy as np
 import pytest
 import trimesh
@@ -150,7 +151,6 @@ def test_bake_onto_a_target_mesh(proxy, dense, tmp_path):
     a, b = 7 / 30, 20 / 30
     np.testing.assert_allclose(w[:, 0], np.clip((b - x) / (b - a), 0, 1), atol=1e-6)  # PLY holds float32
     # A rerun decides from the hashes alone: no transfer (made to fail here), no weights.
-    import falloff.engine.transfer as transfer_module
 
     def no_transfer(*args, **kwargs):
         raise AssertionError("a current item was transferred again")

@@ -8,50 +8,16 @@ import time
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, Mesh, Rig, Warp
+from falloff.engine import Mesh, Warp
 from falloff.engine import selection as S
 from falloff.widget import EditorStateError, WeightEditor
 from falloff.widget import colors as C
 from falloff.widget.scheduler import Coalescer
-from falloff.widget.viewport import PLANE_OVERSIZE
 
-from .geometry import MESHES, grid
+from .geometry import MESHES
+from .mouse import gesture, ndc_of_vertex, uv_of
 
 WOODY = MESHES / "woody.obj"
-
-
-def plane_rig() -> Rig:
-    v, f, _, _ = grid(21, 21, 2.0, 2.0)
-    return Rig(Mesh(v - [1.0, 1.0, 0.0], f), [Deformer("d")])
-
-
-def uv_of(ndc) -> list[float]:
-    """The screen-plane uv the browser reports for a mouse at ``ndc``."""
-    x, y = ndc
-    return [(x / PLANE_OVERSIZE + 1) / 2, (y / PLANE_OVERSIZE + 1) / 2]
-
-
-def ndc_of_vertex(ed: WeightEditor, i: int) -> np.ndarray:
-    ndc, _ = S.project(ed.mesh, ed.viewport.view_projection())
-    return ndc[i, :2]
-
-
-def gesture(ed: WeightEditor, points_ndc) -> None:
-    """Mouse down at the first point, moves through the rest, up at the last (as pickers report)."""
-    vp = ed.viewport
-    vp.screen_down.uv = uv_of(points_ndc[0])
-    for p in points_ndc[1:]:
-        vp.screen_move.uv = uv_of(p)
-    vp.screen_up.uv = uv_of(points_ndc[-1])
-    ed.wait()
-
-
-@pytest.fixture
-def editor():
-    ed = WeightEditor(plane_rig(), width=400, height=400)
-    ed.wait()
-    yield ed
-    ed.close()
 
 
 def test_accepts_rig_mesh_or_path():

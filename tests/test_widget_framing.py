@@ -14,16 +14,12 @@ from falloff.engine import selection as S
 from falloff.widget.viewport import Viewport
 
 from .geometry import MESHES
+from .mouse import project
 
 
 def shifted_homer(offset=(10.0, 5.0, -3.0)) -> Mesh:
     m = Mesh.load(MESHES / "homer.obj")
     return Mesh(m.vertices + np.asarray(offset), m.faces, name="homer far away")
-
-
-def ndc_of(points: np.ndarray, vpm: np.ndarray) -> np.ndarray:
-    h = np.c_[points, np.ones(len(points))] @ vpm.T
-    return h[:, :2] / h[:, 3:4]
 
 
 def test_camera_aimed_at_the_origin_frames_the_mesh():
@@ -36,7 +32,7 @@ def test_camera_aimed_at_the_origin_frames_the_mesh():
     view = S.look_at(eye, np.zeros(3), np.asarray(vp.camera.up, dtype=np.float64))
     proj = S.perspective(vp.fov, 640 / 480, vp.near, vp.far)
     world = mesh.vertices + np.asarray(vp.content.position)
-    ndc = ndc_of(world, proj @ view)
+    ndc = project(world, proj @ view)
     lo, hi = ndc.min(axis=0), ndc.max(axis=0)
     assert np.all(lo > -1) and np.all(hi < 1), (lo, hi)  # all of it in view
     np.testing.assert_allclose((lo + hi) / 2, 0.0, atol=0.08)  # and centred
@@ -51,4 +47,4 @@ def test_picking_matches_the_drawn_camera():
         eye, np.zeros(3), np.asarray(vp.camera.up, dtype=np.float64)
     )
     world = mesh.vertices + np.asarray(vp.content.position)
-    np.testing.assert_allclose(ndc_of(mesh.vertices, vp.view_projection()), ndc_of(world, drawn), atol=1e-9)
+    np.testing.assert_allclose(project(mesh.vertices, vp.view_projection()), project(world, drawn), atol=1e-9)

@@ -12,8 +12,8 @@ from falloff.engine.controls import MatrixControl
 from falloff.widget import WeightEditor
 from falloff.widget import colors as C
 
+from .mouse import gesture, ndc_of, uv_of
 from .nurbs_geometry import circle_arc_curve
-from .test_widget_editor import gesture
 
 
 def _plane() -> NurbsSurface:
@@ -27,12 +27,6 @@ def editor():
     ed.wait()
     yield ed
     ed.close()
-
-
-def _ndc(ed: WeightEditor, points: np.ndarray) -> np.ndarray:
-    m = ed.viewport.view_projection()
-    h = np.c_[points, np.ones(len(points))] @ m.T
-    return h[:, :2] / h[:, 3:]
 
 
 def test_shows_the_surface_and_the_control_net(editor):
@@ -57,14 +51,14 @@ def test_brush_marquee_and_lasso_select_cvs(editor):
     g = srf.greville_points()
     target = 3 * 8 + 4
     ed.radius.value = 0.05
-    gesture(ed, [_ndc(ed, g[[target]])[0]])
+    gesture(ed, [ndc_of(ed, g[[target]])[0]])
     assert ed.rig[ed.active].focal.tolist() == [target]
     # marquee around the CVs with x > 0.5 (drawn over the surface: all inside are taken)
     ed.set_tool("marquee")
     ed.target_buttons.value = "falloff"
     pts = srf.points
     inside = pts[:, 0] > 0.5
-    ndc = _ndc(ed, pts)
+    ndc = ndc_of(ed, pts)
     lo, hi = ndc[inside].min(axis=0) - 0.02, ndc[inside].max(axis=0) + 0.02
     gesture(ed, [lo, (lo + hi) / 2, hi])
     assert set(ed.rig[ed.active].falloff.tolist()) == set(np.flatnonzero(inside).tolist())
@@ -104,7 +98,7 @@ def test_hover_reads_out_the_cv(editor):
     ed.wait()
     cv = 4 * 8 + 2
     g = ed.rig.model.greville_points()[cv]
-    ed.viewport.screen_move.uv = [(x / 2 + 1) / 2 for x in _ndc(ed, g[None])[0]]
+    ed.viewport.screen_move.uv = uv_of(ndc_of(ed, g[None])[0])
     ed.wait()
     r = ed.readout_values(cv)
     ev = Deformer("x", focal=col >= 6, falloff=(col >= 2) & (col < 6), warp=Warp.linear()).evaluate(ed.rig.model)
@@ -133,7 +127,7 @@ def test_a_curve_shows_as_a_tube_with_its_control_polygon():
     try:
         ed.wait()
         assert ed.mesh.n_vertices == 7 and ed.net_view.hull_attr.array.shape == (2 * 6, 3)
-        hit = S.pick(ed.display_mesh, ed.viewport.view_projection(), _ndc(ed, crv.greville_points()[[3]])[0])
+        hit = S.pick(ed.display_mesh, ed.viewport.view_projection(), ndc_of(ed, crv.greville_points()[[3]])[0])
         assert hit is not None and ed.net_view.nearest(hit[1]) == 3
         assert "spline curve, 7 control points" in ed.title.value
     finally:

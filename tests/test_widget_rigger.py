@@ -14,24 +14,9 @@ from falloff.widget import WeightEditor
 from falloff.widget import colors as C
 
 from .geometry import MESHES, grid
-from .test_widget_editor import gesture, ndc_of_vertex, plane_rig, uv_of
+from .mouse import gesture, ndc_of, ndc_of_vertex, uv_of
 
 HOMER = MESHES / "homer.obj"
-
-
-def ndc_of(ed: WeightEditor, points: np.ndarray) -> np.ndarray:
-    """Where world points land on the screen (NDC)."""
-    vpm = ed.viewport.view_projection()
-    h = np.c_[points, np.ones(len(points))] @ vpm.T
-    return h[:, :2] / h[:, 3:4]
-
-
-@pytest.fixture
-def editor():
-    ed = WeightEditor(plane_rig(), width=400, height=400)
-    ed.wait()
-    yield ed
-    ed.close()
 
 
 def test_deformed_display_paints_what_is_shown(editor):

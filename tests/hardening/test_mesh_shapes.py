@@ -221,8 +221,8 @@ def ogre():
 
 
 @pytest.fixture(scope="module")
-def bunny():
-    return Mesh.load(MESHES / "stanford-bunny.obj")
+def bunny(real_mesh):
+    return real_mesh("stanford-bunny")
 
 
 def _ball(m: Mesh, centre: int, r_focal: float, r_falloff: float):
@@ -275,8 +275,8 @@ def test_weights_do_not_depend_on_the_mesh_scale(strip61, metric, scale):
 
 
 @pytest.mark.parametrize("scale", [1e6, 1e-6])
-def test_real_mesh_weights_are_scale_free(scale):
-    m = Mesh.load(MESHES / "woody.obj")
+def test_real_mesh_weights_are_scale_free(scale, real_mesh):
+    m = real_mesh("woody")
     fc, fo = _ball(m, 0, 0.05, 0.4)
     ms = Mesh(m.vertices * scale, m.faces)
     for metric in METRICS:
