@@ -3,14 +3,9 @@
 from __future__ import annotations
 
 import json
-import os
 import signal
-import subprocess
-import sys
-import textwrap
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +14,7 @@ from falloff.widget import WeightEditor
 from falloff.widget.autosave import Autosave
 
 from .geometry import grid
-
-REPO = Path(__file__).resolve().parents[1]
+from .processes import run_python
 
 
 def _rig() -> Rig:
@@ -181,11 +175,8 @@ os.kill(os.getpid(), 9)  # the kernel dies mid-stroke: no atexit, no flush
 @pytest.mark.slow
 def test_a_killed_kernel_loses_at_most_the_last_max_delay_seconds(tmp_path):
     path, log = tmp_path / "k.falloff", tmp_path / "edits.log"
-    env = dict(os.environ, PYTHONPATH=str(REPO))
-    proc = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(KERNEL), str(path), str(log)], env=env, timeout=120, capture_output=True
-    )
-    assert proc.returncode == -signal.SIGKILL, proc.stderr.decode()
+    proc = run_python(KERNEL, str(path), str(log))
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     edits = [json.loads(line) for line in log.read_text().splitlines()]
     end = edits[-1][1]
     focal = set(Rig.open(path)["brow"].focal.tolist())  # the file opens: whole, not torn

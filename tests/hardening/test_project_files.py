@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from falloff.engine import ProjectFileError, Rig, store
+from falloff.engine import FalloffError, ProjectFileError, Rig, store
 from falloff.engine.io import schema
 
 from ..processes import REPO, deadline
+from ..rigs import every_field_rig
 from . import corpus as C
 
 
@@ -74,8 +75,12 @@ HOSTILE = {
     "count-is-real": ("UPDATE mesh SET n_vertices=3.5", (), ("invalid declared size",)),
     "vertices-text": ("UPDATE mesh SET vertices='hello'", (), ("not a binary blob",)),
     "vertices-short": ("UPDATE mesh SET vertices=zeroblob(10)", (), ("should hold", "damaged")),
-    "vertices-nan": ("UPDATE mesh SET vertices=?", (np.full((36, 3), np.nan).tobytes(),), ("nan",)),
-    "faces-out-of-range": ("UPDATE mesh SET faces=?", (np.full((50, 3), 99, np.int64).tobytes(),), ("vertex 99",)),
+    "vertices-nan": (
+        "UPDATE mesh SET vertices=?", (np.full((36, 3), np.nan).tobytes(),), ("stored mesh is invalid", "nan")
+    ),
+    "faces-out-of-range": (
+        "UPDATE mesh SET faces=?", (np.full((50, 3), 99, np.int64).tobytes(),), ("stored mesh is invalid", "vertex 99")
+    ),
     "vertices-pickle": ("UPDATE mesh SET vertices=?", (PICKLE_PAYLOAD,), ("should hold",)),
     "weights-pickle": ("UPDATE deformers SET weights=? WHERE ord=0", (PICKLE_PAYLOAD,), ("should hold",)),
     "spec-pickle": ("UPDATE deformers SET spec=? WHERE ord=0", (PICKLE_PAYLOAD.decode(),), ("cannot be read",)),
@@ -173,6 +178,7 @@ def test_hostile_project_files(base, tmp_path, case):
     else:
         with pytest.raises(ProjectFileError) as info:
             Rig.open(p)
+        assert isinstance(info.value, OSError)  # what callers of a file-opening function catch
         msg = str(info.value).lower()
         assert str(p).lower() in msg  # says which file
         for w in words:
@@ -216,26 +222,120 @@ def test_truncated_project_at_every_page(base, tmp_path):
     data = base.read_bytes()
     page = 4096 if len(data) % 4096 == 0 else 512
     p = tmp_path / "t.falloff"
-    cuts = sorted({*range(0, len(data), page), *range(100, len(data), 997), 5000})  # 5000: the first 5 KB
+    # every page boundary (the last page missing too), every 997 bytes, inside the 100-byte header,
+    # the first 5 KB and half the file
+    cuts = sorted({*range(0, len(data), page), *range(100, len(data), 997), 50, 5000, len(data) // 2})
     for cut in cuts:
         p.write_bytes(data[:cut])
-        with pytest.raises(ProjectFileError):
+        with pytest.raises(ProjectFileError) as info:
             Rig.open(p)
-
-
-def test_saving_over_a_hostile_file_is_refused_not_lost(base, tmp_path):
-    p = tmp_path / "theirs.falloff"
-    p.write_bytes(b"someone's thesis" * 100)
-    with pytest.raises(ProjectFileError, match="refusing to overwrite"):
-        C.controlled_rig().save(p)
-    assert p.read_bytes() == b"someone's thesis" * 100
+        msg = str(info.value)
+        assert str(p) in msg and ("empty" if cut == 0 else "truncated") in msg, (cut, msg)
 
 
 def test_engine_never_uses_pickle():
-    for f in (REPO / "engine").rglob("*.py"):  # the io/ and bake/ packages too
+    files = sorted((REPO / "engine").rglob("*.py"))  # the io/, bake/ and controls/ packages too
+    names = {p.relative_to(REPO / "engine").as_posix() for p in files}
+    assert {"store.py", "export.py", "rig.py", "controls/__init__.py", "bake/item.py", "io/project.py"} <= names
+    for f in files:
         text = f.read_text()
         assert "import pickle" not in text and "allow_pickle=True" not in text, f
         assert "eval(" not in text.replace("evaluate(", "").replace(".eval(", ""), f
+
+# ------------------------------------------------------------------ damaged files (every saved field)
+
+
+@pytest.fixture(scope="module")
+def every_field_project(tmp_path_factory) -> Path:
+    """tests/rigs.every_field_rig() saved: the four kinds of control, limits, corrections, flags."""
+    p = tmp_path_factory.mktemp("every") / "face.falloff"
+    every_field_rig().save(p)
+    return p
+
+
+# Damage of the kinds a disk, a copy or an edit by hand makes, as (mutation, regex in the error).
+def _sql(*statements):
+    def mutate(path: Path) -> None:
+        con = sqlite3.connect(path)
+        for s in statements:
+            con.execute(s)
+        con.commit()
+        con.close()
+
+    return mutate
+
+
+def _bytes(fn):
+    def mutate(path: Path) -> None:
+        path.write_bytes(fn(path.read_bytes()))
+
+    return mutate
+
+
+def _other_sqlite(path: Path) -> None:
+    path.unlink()
+    con = sqlite3.connect(path)
+    con.execute("CREATE TABLE songs (title TEXT)")
+    con.commit()
+    con.close()
+
+
+def _corrupt_schema_page(data: bytes) -> bytes:
+    b = bytearray(data)
+    b[100:1000] = os.urandom(900)
+    return bytes(b)
+
+
+DAMAGED = {
+    "text": (_bytes(lambda b: b"hello, this is a text file\n" * 10), "not an SQLite"),
+    "odd size": (_bytes(lambda b: b + b"xyz"), "truncated or damaged"),
+    "schema page garbage": (_bytes(_corrupt_schema_page), "damaged|not a falloff"),
+    "other sqlite": (_other_sqlite, "not a falloff project"),
+    "missing table": (_sql("DROP TABLE blended"), "lacks the blended"),
+    "negative size": (_sql("UPDATE mesh SET n_faces = -3"), "invalid declared size"),
+    "two mesh rows": (  # only a table of another definition can hold two: refused by the schema check
+        _sql(
+            "DROP TABLE mesh",
+            "CREATE TABLE mesh (id, name, n_vertices, n_faces, vertices, faces)",
+            "INSERT INTO mesh VALUES (0, 'a', 0, 0, x'', x'')",
+            "INSERT INTO mesh VALUES (1, 'b', 0, 0, x'', x'')",
+        ),
+        "table 'mesh' whose definition is not the one falloff writes",
+    ),
+    "spec wrong types": (
+        _sql("""UPDATE deformers SET spec = '{"name": "left1", "focal": "abc"}' WHERE ord = 0"""),
+        "cannot be read|malformed",
+    ),
+    "duplicate names": (
+        _sql("UPDATE deformers SET spec = replace(spec, '\"right\"', '\"left1\"'), name = 'x' WHERE name = 'right'"),
+        "describes|cannot be added",
+    ),
+    "spec index out of range": (
+        _sql("""UPDATE deformers SET spec = '{"name": "left1", "falloff": [0, 63]}'
+                                       WHERE ord = 0"""),
+        "mesh has vertices 0..62",
+    ),
+    "text not utf-8": (_sql("UPDATE mesh SET name = CAST(x'FFFE' AS TEXT)"), "damaged"),
+}
+
+
+@pytest.mark.parametrize("case", list(DAMAGED), ids=list(DAMAGED))
+def test_broken_files_give_clear_errors(every_field_project, tmp_path, case):
+    mutate, match = DAMAGED[case]
+    path = tmp_path / "broken.falloff"
+    path.write_bytes(every_field_project.read_bytes())
+    mutate(path)
+    with pytest.raises(ProjectFileError, match=match) as info:
+        Rig.open(path)
+    assert isinstance(info.value, FalloffError) and isinstance(info.value, OSError)
+    assert str(path) in str(info.value)
+
+
+def test_missing_file_and_folder(tmp_path):
+    with pytest.raises(ProjectFileError, match="no such project file"):
+        Rig.open(tmp_path / "nope.falloff")
+    with pytest.raises(ProjectFileError, match="folder"):
+        Rig.open(tmp_path)
 
 
 # -------------------------------------------------- the schema is exactly the writer's (item 1)

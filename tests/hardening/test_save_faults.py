@@ -21,6 +21,7 @@ import sqlite3
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -29,6 +30,7 @@ from falloff.engine.bake import bake
 
 from ..geometry import grid
 from ..processes import child, python_env, run_python
+from ..rigs import assert_same_rig, every_field_rig
 from . import corpus as C
 
 KILLS = 30
@@ -228,6 +230,67 @@ def test_a_writer_that_cannot_get_the_lock_gets_a_clear_error(tmp_path):
     finally:
         holder.kill()
         holder.wait()
+
+
+# A save held just before its new file replaces the old one: the new version is written and
+# fsynced (os.replace is the last step); the parent kills it there.
+HELD_SAVE = """
+import os, sys, time
+from falloff.engine import store
+from tests.rigs import every_field_rig
+path, marker = sys.argv[1], sys.argv[2]
+rig = every_field_rig(2)
+real_replace = os.replace
+
+def held(src, dst, *args, **kwargs):
+    if os.path.realpath(dst) == os.path.realpath(path):
+        with open(marker + ".part", "w") as f:
+            f.write(src)
+        real_replace(marker + ".part", marker)  # the parent sees the marker only once it holds the path
+        time.sleep(120)
+    return real_replace(src, dst, *args, **kwargs)
+
+os.replace = held
+store.save_rig(rig, path)
+"""
+
+
+def _wait_for(marker: Path, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    t0 = time.monotonic()
+    while not marker.exists():
+        if proc.poll() is not None:
+            out = proc.stdout.read().decode() if proc.stdout else ""
+            raise AssertionError(f"child exited early ({proc.returncode}):\n{out}")
+        if time.monotonic() - t0 > timeout:
+            proc.kill()
+            raise AssertionError("child never reached the save")
+        time.sleep(0.01)
+
+
+def test_process_killed_mid_save_leaves_the_old_file(tmp_path):
+    old = every_field_rig(1)
+    path = tmp_path / "face.falloff"
+    old.save(path)
+    before = path.read_bytes()
+    marker = tmp_path / "inside-save"
+    proc = subprocess.Popen(
+        [sys.executable, "-c", HELD_SAVE, str(path), str(marker)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        env=python_env(),
+    )
+    _wait_for(marker, proc)
+    tmp_written = Path(marker.read_text())
+    assert tmp_written.exists() and tmp_written.stat().st_size > 0  # the new version was fully written
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    assert path.read_bytes() == before
+    assert_same_rig(old, Rig.open(path))
+    # The next save cleans up what the killed one left.
+    old.save(path)
+    assert not tmp_written.exists()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".face")) == [".face.falloff.lock"]
 
 
 # -------------------------------------------------------------------------- full disk (item 10)

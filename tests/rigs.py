@@ -1,0 +1,78 @@
+"""Rigs several test files build: one that touches every field a project file saves, and the check
+that two rigs are the same to the bit.
+
+Plain functions, so a child interpreter (``from tests.rigs import every_field_rig``) builds the
+same rig as the test that started it.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from falloff.engine import Deformer, Mesh, Rig, Warp
+from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
+
+from .geometry import grid
+
+
+def every_field_rig(version: int = 1) -> Rig:
+    """A 9 x 7 grid rig touching every saved field: the four kinds of control, bspline and custom
+    warps, limits, offsets and overrides, a colour, a hidden and a locked deformer, anchor blend.
+
+    ``version`` changes the first deformer's name and the second's regions (two distinct saves).
+    """
+    v, f, col, _ = grid(9, 7, width=1.0, height=0.75)
+    mesh = Mesh(v, f, name="sheet")
+    left = Deformer(
+        f"left{version}",
+        focal=np.flatnonzero(col == 0),
+        falloff=np.flatnonzero((col > 0) & (col < 5)),
+        metric="edges",
+        warp=Warp.bspline(),
+        max_weight=0.9,
+        min_weight=0.05,
+        control=MatrixControl(pivot=(0.0, 0.375, 0.0)).rotate(20.0, (0, 0, 1)).translate((0.1, 0.2, 0.3)),
+    )
+    right = Deformer(
+        "right",
+        focal=np.flatnonzero(col == 8 - version),
+        falloff=np.flatnonzero((col > 3) & (col < 8 - version)),
+        metric="space",
+        warp=Warp.custom([[0, 0], [0.3, 0.6], [1, 1]]),
+        control=LatticeControl((-0.1, -0.1, -0.1), (1.1, 0.9, 0.1), (3, 2, 2)).move_point((2, 1, 1), (0, 0, 0.2)),
+    )
+    right.set_offsets([3, 4], [0.1, -0.2])
+    right.set_overrides([10], [0.123456789012345678])
+    wire = Deformer(
+        "wire",
+        focal=[31],
+        falloff=[22, 23, 30, 32, 39, 40],
+        metric="surface",
+        control=CurveControl([[0, 0, 0], [1, 0.5, 0]], [[0, 0, 1], [1, 0.5, 0]]),
+    )
+    patch = Deformer(
+        "patch",
+        falloff=np.arange(63),
+        position=(0.5, 0.3, 0.0),
+        control=SurfaceControl([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]]),
+    )
+    rig = Rig(mesh, [left, right, wire, patch], blend="anchor")
+    rig.set_color("wire", "#123ABC")
+    rig.set_hidden("patch")
+    rig.set_locked("right")
+    return rig
+
+
+def assert_same_rig(a: Rig, b: Rig) -> None:
+    """Assert two rigs hold the same mesh, deformers, display state, weights and pose, bit for bit."""
+    assert a.mesh.vertices.tobytes() == b.mesh.vertices.tobytes()
+    assert a.mesh.faces.tobytes() == b.mesh.faces.tobytes()
+    assert a.mesh.name == b.mesh.name
+    assert (a.names, a.colors, a.hidden, a.locked, a.blend) == (b.names, b.colors, b.hidden, b.locked, b.blend)
+    for da, db in zip(a.deformers, b.deformers, strict=True):
+        assert json.dumps(da.to_dict()) == json.dumps(db.to_dict())
+        assert da.control == db.control
+        assert da.fingerprint() == db.fingerprint()
+    assert a.weights().tobytes() == b.weights().tobytes()
+    assert a.deform().tobytes() == b.deform().tobytes()
