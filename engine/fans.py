@@ -23,7 +23,9 @@ def fans(ptr, other, alpha, dead):
     consistent orientation (a manifold, oriented neighbourhood); a non-manifold edge, an
     orientation flip or a mesh boundary ends it. Returns ``th`` (m, 2): the angle of the
     incidence's edges ``v->o1`` and ``v->o2`` in its fan, ``wg`` (m,): the fan id (-1 for a
-    degenerate face), and ``wrap`` (fans,): a closed fan's total angle (0 for an open fan).
+    degenerate face), ``wrap`` (fans,): a closed fan's total angle (0 for an open fan), ``flat``
+    (fans,), and ``nxt``, ``prv`` (m,): the incidence of the next face round the fan, across
+    edge ``v->o2`` (``nxt``) or ``v->o1`` (``prv``); -1 where the fan ends.
     """
     m = other.shape[0]
     n = len(ptr) - 1
@@ -71,7 +73,29 @@ def fans(ptr, other, alpha, dead):
                 # exactly 2 pi, or an open one of at most pi (a convex corner of a flat mesh).
                 flat[nw] = abs(t - _TWO_PI) <= 1e-9 if rnd == 1 else t <= _PI + 1e-9
                 nw += 1
-    return th, wg, wrap[:nw].copy(), flat[:nw].copy()
+    prv = np.full(m, -1, dtype=np.int64)
+    for j in range(m):
+        if nxt[j] >= 0:
+            prv[nxt[j]] = j
+    return th, wg, wrap[:nw].copy(), flat[:nw].copy(), nxt, prv
+
+
+def _second_rays(owner, other, peer, wg, nxt, prv, alpha):
+    """For each incidence (u in face f) and each other corner c: the cosine of the angle at c from
+    edge c-u round two faces of c's fan (through f first), the first ray a strip update can use;
+    -1e300 where there is no such ray within a half turn (no strip round c that way)."""
+    out = np.full(other.shape, -1e300)
+    for k in range(2):
+        jc = peer[:, k].astype(np.int64)
+        ok = (jc >= 0) & (wg[np.maximum(jc, 0)] >= 0)
+        jc = np.maximum(jc, 0)
+        forward = other[jc, 0] == owner
+        nx = np.where(forward, nxt[jc], prv[jc])
+        ok &= (nx >= 0) & (nx != jc)
+        phi = alpha[jc] + np.where(nx >= 0, alpha[np.maximum(nx, 0)], 0.0)
+        ok &= phi < np.pi
+        out[ok, k] = np.cos(phi[ok])
+    return np.ascontiguousarray(out)
 
 
 def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: int) -> dict:
@@ -95,7 +119,9 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
         ``orig`` (k, 2) whether those edges are mesh edges; ``th`` (k, 2) their angles in v's
         fan; ``wg`` (k,) the fan id; ``peer`` (k, 2) the incidences (o1, f) and (o2, f);
         ``cs`` (k, 2) cos and sin of the corner angle at v; ``wrap`` (fans,) a closed fan's total
-        angle (0: open); ``flat`` (fans,) whether the fan is flat; ``hmax`` (n,) the longest
+        angle (0: open); ``flat`` (fans,) whether the fan is flat; ``nxt``, ``prv`` (k,) the
+        next incidence round the fan across edge v->o2, v->o1 (-1: the fan ends); ``c2`` (k, 2)
+        the cosine of the angle at o1 (o2) from its edge to v round two faces (strip updates); ``hmax`` (n,) the longest
         edge at each vertex; ``hall`` the longest edge.
     """
     f = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -131,7 +157,8 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
     peer[dead] = -1
     # int32 vertex and incidence indices: half the memory of the largest per-incidence arrays
     other = np.ascontiguousarray(np.stack([o1, o2], axis=1).astype(np.int32))
-    th, wg, wrap, flat = fans(ptr, other, alpha, dead)
+    th, wg, wrap, flat, nxt, prv = fans(ptr, other, alpha, dead)
+    c2 = _second_rays(owner, other, peer, wg, nxt, prv, alpha)
     hmax = np.zeros(n)
     if len(owner):
         np.maximum.at(hmax, owner, np.maximum(a, b))
@@ -140,5 +167,6 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
         "orig": np.ascontiguousarray(np.stack([O[fid, corner], O[fid, (corner + 2) % 3]], axis=1)),
         "th": th, "wg": wg, "peer": np.ascontiguousarray(peer.astype(np.int32)),
         "cs": np.ascontiguousarray(np.stack([np.cos(alpha), np.sin(alpha)], axis=1)), "wrap": wrap,
-        "flat": flat, "hmax": hmax, "hall": float(hmax.max()) if len(hmax) else 0.0,
+        "flat": flat, "nxt": nxt.astype(np.int32), "prv": prv.astype(np.int32), "c2": c2, "hmax": hmax,
+        "hall": float(hmax.max()) if len(hmax) else 0.0,
     }

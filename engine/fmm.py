@@ -46,7 +46,7 @@ __all__ = ["FALLOFF", "FOCAL", "UNAFFECTED", "EdgeMarcher", "Marcher", "incidenc
 class _Workspace:
     """Per-query work arrays, reset after each query in O(touched)."""
 
-    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "state", "target", "code")
+    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "state", "target", "code")
 
     def __init__(self, n: int) -> None:
         self.dist = np.full(n, np.inf)
@@ -59,6 +59,7 @@ class _Workspace:
         self.wv = np.zeros(n, dtype=np.int32)
         self.sid = np.zeros(n, dtype=np.int64)
         self.ex = np.zeros(n, dtype=np.bool_)
+        self.near = np.zeros(n, dtype=np.int64)
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
@@ -118,9 +119,9 @@ class Marcher:
     def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
         g = self._g
         return march(
-            self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["hmax"],
-            g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb, ws.pb, ws.wv, ws.ex, ws.state,
-            ws.target, n_t, limit, ws.code, blocked,
+            self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
+            g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
+            ws.pb, ws.wv, ws.ex, ws.near, ws.state, ws.target, n_t, limit, ws.code, blocked,
         )
 
     def _take(self) -> _Workspace:

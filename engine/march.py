@@ -14,23 +14,29 @@ import numpy as np
 from numba import njit
 
 from .frontier import seed, settled, touch
+from .strips import strip_pull
 from .unfolding import better, edge_length, enters_face, locate, nearest, polar, wrap_pi
 
 _INF = np.inf
 _PI = np.pi
+#: rays of a fan laid flat for a strip update (a half turn of faces; more is rare)
+_RAYS = 8
 
 
 @njit(cache=True, nogil=True)
-def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, sources, source_d,
-           dist, off, sid, ra, pa, rb, pb, wv, ex, state, target, n_targets, limit, code, blocked):
+def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources, source_d,
+           dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
-    ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps its nearest feature:
-    ``sid`` (a vertex index for a point, ``n + a * n + b`` for the polyline segment a-b),
+    ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps
+    its nearest feature: ``sid`` (a vertex index for a point, ``n + a * n + b`` for the polyline segment a-b),
     ``off`` (the distance at the point: a start offset, or a pseudo-source's own distance),
     the radii ``ra``, ``rb`` to the feature's points A and B (B = A for a point), and their
-    angles ``pa``, ``pb`` in fan ``wv`` of the vertex. ``target``: vertices the caller needs;
-    the march ends once ``n_targets`` of them are settled (0: run to ``limit`` or to the end).
+    angles ``pa``, ``pb`` in fan ``wv`` of the vertex, and ``near``: the corner its best path
+    passed nearest (a strip round it is tried before it is settled; -1: none). ``target``:
+    vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
+    to ``limit`` or to the end). ``nxt``, ``prv``, ``c2``: fan order and strip bounds
+    (:func:`falloff.engine.fans.incidences`).
     """
     n = len(ptr) - 1
     heap, touched, n_touched = seed(sources, source_d, dist, state)
@@ -39,12 +45,17 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
         off[v] = dist[v]
         sid[v] = v
         ex[v] = True
+        near[v] = -1
         ra[v] = 0.0
         rb[v] = 0.0
         pa[v] = 0.0
         pb[v] = 0.0
         wv[v] = -1
     stop = limit + hall if limit < _INF else _INF
+    # one fan laid flat at a time (strip_pull): cos, sin, length of each ray
+    rc = np.empty(_RAYS)
+    rs = np.empty(_RAYS)
+    rl = np.empty(_RAYS)
     remaining = n_targets
     tmargin = 0.0
     reopened = False
@@ -53,6 +64,18 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
         s = state[v]
         if s == 2 or d > dist[v]:
             continue  # a stale entry (the vertex was queued again with a smaller distance)
+        if near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
+            # Before v is settled: a straight line to its point feature across several faces of
+            # the fan of the corner its best line passed nearest (a strip; engine/strips.py).
+            cand = strip_pull(v, near[v], d, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
+                              state, rc, rs, rl)
+            if cand < d * (1.0 - 1e-12):
+                d = cand
+                dist[v] = cand
+                ra[v] = cand - off[v]
+                rb[v] = ra[v]
+                ex[v] = False
+                wv[v] = -1
         if d > stop:
             break
         state[v] = 2
@@ -86,6 +109,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
                 bbx = 0.0
                 bby = 0.0
                 seg = False
+                passed = v
                 fl = wj >= 0 and flat[wj]
                 if not (fl and ex[v]):
                     # The edge update keeps v's feature, a little farther (straight on past v).
@@ -112,6 +136,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
                             cand = np.sqrt((cx - l) ** 2 + cy * cy)
                             if cand <= best * (1.0 + 1e-12):
                                 best = cand
+                                passed = -1
                                 a_ = min(v, w)
                                 b_ = max(v, w)
                                 bsid = n + a_ * n + b_
@@ -161,6 +186,10 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
                                 cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]
                                 if better(cand, cex, sv, best, bex, bsid):
                                     best = cand
+                                    # the corner nearer where the line crosses edge v-w: a strip
+                                    # round it is tried before u is settled (strip_pull)
+                                    den = wx * cy - wy * (cx - l)
+                                    passed = v if den == 0.0 or abs(2.0 * l * cy) < abs(den) else w
                                     boff = off[v]
                                     bex = cex
                                     bsid = sv_end if seg_end else sv
@@ -187,6 +216,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
                                     cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
                                     if better(cand, True, sv, best, bex, bsid):
                                         best = cand
+                                        passed = -1
                                         boff = off[v]
                                         bex = True
                                         bsid = sv
@@ -207,6 +237,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, hmax, hall, flat, source
                     # feature (as in better). So a mesh scaled by 1e6 gives the same.
                     continue
                 dist[u] = best
+                near[u] = -1 if bex else passed
                 off[u] = boff
                 ex[u] = bex
                 sid[u] = bsid

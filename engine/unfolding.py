@@ -127,3 +127,4 @@ def polar(ra, pa, thu, wr):
         return False, 0.0, 0.0
     return True, ra * np.cos(da), ra * np.sin(da)
 
+
