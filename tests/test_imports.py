@@ -181,3 +181,9 @@ def test_files_never_call_back_into_the_rig(module):
 def test_reach_follows_imports_through_other_modules():
     assert "falloff.engine.errors" in _reach("falloff.engine.rig")  # rig -> ... -> errors
     assert "falloff.engine.rig" in _reach("falloff.engine.store")
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("falloff.engine")))
+def test_no_engine_module_is_over_500_lines(module):
+    # Small modules with one job (issue 15): a module that grows past this is split by job.
+    assert len(MODULES[module].read_text(encoding="utf-8").splitlines()) <= 500
