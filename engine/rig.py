@@ -413,7 +413,11 @@ class Rig(RigEdits, RigFiles, History):
 
         Only deformers whose inputs changed since the last call are recomputed.
         """
-        return blend_weights(self.raw_weights(), self._blend, locked=np.array(self.locked, dtype=bool))
+        return self._blended(self.raw_weights())
+
+    def _blended(self, raw: np.ndarray) -> np.ndarray:
+        """``raw`` (n, k) blended by the rig's mode, its locked columns kept."""
+        return blend_weights(raw, self._blend, locked=np.array(self.locked, dtype=bool))
 
     def rest_weights(self) -> np.ndarray:
         """The weight pinning each vertex to its rest position: ``clip(1 - sum, 0, 1)``, (n,)."""

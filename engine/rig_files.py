@@ -14,7 +14,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .blend import blend as blend_weights
 from .deformer import Deformer
 from .errors import FalloffError, ProjectFileError, RigError, qclip
 from .io.gltf import write_gltf
@@ -67,7 +66,7 @@ class RigFiles:
             )
             for j, e in enumerate(self._entries)
         )
-        blended = None if raw is None else blend_weights(raw, self._blend, locked=np.array(self.locked, dtype=bool))
+        blended = None if raw is None else self._blended(raw)
         return RigRecord(self.model, self._blend, records, blended)
 
     @classmethod
