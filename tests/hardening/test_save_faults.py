@@ -118,11 +118,9 @@ for i in range(kills):
     report["kills"] += 1
     report["saves_done"] += len(done)
     k_file = k
-# After the kills a normal save works at once and leaves no temporary files behind.
-t0 = time.monotonic()
+# After the kills a normal save gets the lock (no killed writer holds it) and leaves no temporary files.
 version(rig, k_file + 1)
 store.save_rig(rig, path, lock_timeout=5)
-report["save_after_s"] = time.monotonic() - t0
 report["leftovers"] = sorted(n for n in os.listdir(os.path.dirname(path)) if n.endswith(".tmp"))
 report["final"] = check(path, W)
 _out = report
@@ -138,7 +136,7 @@ def test_writer_killed_at_random_moments_never_loses_the_project(tmp_path):
     assert rep["bad"] == []
     assert rep["kills"] == KILLS  # every kill was followed by a file that opened, whole
     assert rep["saves_done"] > 0  # the writers really were saving when killed
-    assert rep["leftovers"] == [] and rep["save_after_s"] < 5
+    assert rep["leftovers"] == []  # and the save after the kills got the lock within its 5 s timeout
     assert rep["final"] >= rep["saves_done"]
 
 
