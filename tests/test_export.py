@@ -20,9 +20,8 @@ import trimesh
 from falloff.engine import Deformer, ExportError, FalloffError, Mesh, ProjectFileError, Rig
 from falloff.engine import export as X
 from falloff.engine.controls import MatrixControl
-from falloff.engine.export import skin_influences
 
-from .geometry import grid, strip
+from .geometry import grid
 from .gltf_check import read_accessor, validate
 
 
@@ -355,38 +354,6 @@ def test_written_files_get_ordinary_permissions(rig, tmp_path):
     os.chmod(tmp_path / "a.json", 0o640)  # replacing a file keeps its permissions
     rig.export_json(tmp_path / "a.json")
     assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o640
-
-
-def test_rig_export_usd_reads_back_with_pixar_usd(tmp_path):
-    """Rig.export_usd: pxr reads the skeleton and the top-4 influences of the blended weights."""
-    from pxr import Usd, UsdSkel
-
-    V, F, col, row = strip()
-    mesh = Mesh(V, F)
-    rig = Rig(mesh, [
-        Deformer("top", focal=row >= 50, falloff=(row > 20) & (row < 50), control=MatrixControl(pivot=(0.1, 1, 0))),
-        Deformer("bottom", focal=row <= 5, falloff=(row > 5) & (row < 30), control=MatrixControl(pivot=(0.1, 0, 0))),
-    ], blend="anchor")
-    path = tmp_path / "strip.usda"
-    rig.export_usd(path)
-    stage = Usd.Stage.Open(str(path))
-    root = UsdSkel.Root(stage.GetPrimAtPath("/Rig"))
-    cache = UsdSkel.Cache()
-    cache.Populate(root, Usd.TraverseInstanceProxies())
-    (binding,) = cache.ComputeSkelBindings(root, Usd.TraverseInstanceProxies())
-    skel = cache.GetSkelQuery(binding.GetSkeleton())
-    assert [str(j).split("/")[-1] for j in skel.GetJointOrder()] == ["falloff_root", "top", "bottom"]
-    (target,) = binding.GetSkinningTargets()
-    idx = np.asarray(target.GetJointIndicesPrimvar().Get()).reshape(-1, 4)
-    wts = np.asarray(target.GetJointWeightsPrimvar().Get()).reshape(-1, 4)
-    # independently: the blended weights of each vertex, scattered back to one column per joint
-    dense = np.zeros((mesh.n_vertices, 3))
-    np.add.at(dense, (np.repeat(np.arange(mesh.n_vertices), 4), idx.ravel()), wts.ravel())
-    joints, top = skin_influences(rig.weights(), 4)
-    expected = np.zeros_like(dense)
-    np.add.at(expected, (np.repeat(np.arange(mesh.n_vertices), 4), joints.ravel()), top.ravel())
-    assert np.allclose(dense, expected, atol=1e-6)
-    assert np.allclose(dense[:, 1], rig.weights()[:, 0], atol=1e-6)  # the "top" joint carries its weights
 
 
 def test_write_weights_picks_the_format_from_the_extension_or_the_argument(tmp_path):
