@@ -14,7 +14,6 @@ import json
 import os
 import shutil
 import sqlite3
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -36,15 +35,12 @@ from falloff.engine.controls import MatrixControl
 from falloff.engine.errors import FalloffError
 
 from . import bake_hooks
-from .geometry import MESHES, grid
+from .geometry import grid
 
 NAMES = ("alpha", "bravo", "charlie", "delta")
 
 
-def _woody_rig() -> Rig:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        m = Mesh.load(MESHES / "woody.obj")
+def _woody_rig(m: Mesh) -> Rig:
     d = distance_field(m, [0], "surface")
     s = m.scale
     return Rig(
@@ -84,9 +80,9 @@ def _grid_rig(n: int, blend_mode: str, lock: bool) -> Rig:
     return rig
 
 
-def _make(folder: Path) -> dict[str, Path]:
+def _make(folder: Path, woody: Mesh) -> dict[str, Path]:
     folder.mkdir(parents=True, exist_ok=True)
-    rigs = {"alpha": _woody_rig(), "bravo": _spot_rig(), "charlie": _grid_rig(21, "normalize", True)}
+    rigs = {"alpha": _woody_rig(woody), "bravo": _spot_rig(), "charlie": _grid_rig(21, "normalize", True)}
     rigs["delta"] = _grid_rig(15, "none", False)
     out = {}
     for name, rig in rigs.items():
@@ -96,8 +92,8 @@ def _make(folder: Path) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="module")
-def projects(tmp_path_factory) -> dict[str, Path]:
-    return _make(tmp_path_factory.mktemp("projects"))
+def projects(tmp_path_factory, real_mesh) -> dict[str, Path]:
+    return _make(tmp_path_factory.mktemp("projects"), real_mesh("woody"))
 
 
 @pytest.fixture(scope="module")
