@@ -20,6 +20,13 @@ widget can do goes through a Rig method, so it can be undone, redone and observe
 Hidden is display state only: a hidden deformer still weighs and deforms. Locked deformers keep
 their weights when the others are normalized, and the Rig refuses edits that would change a
 locked deformer's weights (unlock it first), as Maya and Blender do.
+
+The Rig delegates: the edits of the deformers' inputs and weights are :class:`RigEdits`
+(:mod:`falloff.engine.rig_edits`), the records, files and exports :class:`RigFiles`
+(:mod:`falloff.engine.rig_files`), the undo history :class:`History`; the weights come from
+:class:`~falloff.engine.weights_cache.WeightsCache` and :func:`falloff.engine.blend.blend`, the
+deformation from :func:`falloff.engine.skinning.deform`. This module holds the deformers, their
+display state and the blend mode.
 """
 
 from __future__ import annotations
