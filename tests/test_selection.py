@@ -13,16 +13,13 @@ import trimesh
 from falloff.engine import Mesh, RegionError
 from falloff.engine import selection as S
 
+from .geometry import grid
 
-def grid(n: int = 41, size: float = 2.0) -> Mesh:
-    """A flat n x n vertex grid in the z = 0 plane, centered at the origin."""
-    xs = np.linspace(-size / 2, size / 2, n)
-    x, y = np.meshgrid(xs, xs, indexing="ij")
-    v = np.c_[x.ravel(), y.ravel(), np.zeros(n * n)]
-    idx = np.arange(n * n).reshape(n, n)
-    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-    f = np.r_[np.c_[a, b, c], np.c_[a, c, d]]
-    return Mesh(v, f)
+
+def plane(n: int = 41, size: float = 2.0) -> Mesh:
+    """A flat n x n vertex grid (tests/geometry.grid) in the z = 0 plane, centred at the origin."""
+    v, f, _, _ = grid(n, n, size, size)
+    return Mesh(v - [size / 2, size / 2, 0.0], f)
 
 
 def folded_strip(n: int = 60, gap: float = 0.05) -> Mesh:
@@ -52,7 +49,7 @@ def folded_strip(n: int = 60, gap: float = 0.05) -> Mesh:
 
 
 def test_brush_on_plane_is_a_disk():
-    m = grid()
+    m = plane()
     center = np.array([0.013, -0.021, 0.0])
     # the face under the point: the one whose centroid is nearest (a right-triangle grid)
     face = int(np.argmin(np.linalg.norm(m.vertices[m.faces].mean(axis=1) - center, axis=1)))
@@ -78,13 +75,13 @@ def test_brush_does_not_bleed_across_a_fold():
 
 
 def test_brush_tiny_radius_selects_the_nearest_vertex():
-    m = grid(11)
+    m = plane(11)
     sel = S.brush(m, m.vertices[60] + [0.01, 0.0, 0.0], 1e-6)
     assert np.flatnonzero(sel).tolist() == [60]
 
 
 def test_brush_rejects_bad_input():
-    m = grid(5)
+    m = plane(5)
     with pytest.raises(RegionError):
         S.brush(m, [np.nan, 0, 0], 0.1)
     with pytest.raises(RegionError):
@@ -93,7 +90,7 @@ def test_brush_rejects_bad_input():
 
 def test_grow_shrink_invert_on_grid():
     n = 11
-    m = grid(n)
+    m = plane(n)
     center = (n // 2) * n + n // 2
     g = S.grow(m, [center])
     # a vertex of this triangulation has 6 neighbours
@@ -109,7 +106,7 @@ def test_grow_shrink_invert_on_grid():
 
 
 def test_sphere_and_box():
-    m = grid(21)
+    m = plane(21)
     c = np.array([0.3, -0.2, 0.0])
     d = np.linalg.norm(m.vertices - c, axis=1)
     assert np.array_equal(S.sphere(m, c, 0.35), d <= 0.35)
@@ -133,7 +130,7 @@ def test_projection_matches_pinhole_model():
 
 
 def test_marquee_and_lasso_on_a_plane():
-    m = grid(31)
+    m = plane(31)
     vp = S.perspective(60.0, 1.0, 0.01, 100.0) @ S.look_at([0, 0, 3], [0, 0, 0])
     ndc, _ = S.project(m, vp)
     sel = S.marquee(m, vp, [0.1, -0.2], [-0.3, 0.25])
@@ -178,14 +175,14 @@ def test_marquee_selects_only_the_visible_side_of_a_sphere():
 
 
 def test_nearest_vertex():
-    m = grid(5)
+    m = plane(5)
     assert S.nearest_vertex(m, m.vertices[7] + 0.01) == 7
     f = int(np.flatnonzero((m.faces == 7).any(axis=1))[0])
     assert S.nearest_vertex(m, m.vertices[7] + 0.01, face=f) == 7
 
 
 def test_pick_hits_the_front_surface():
-    m = grid(21)
+    m = plane(21)
     vp = S.perspective(60.0, 1.0, 0.01, 100.0) @ S.look_at([0.1, 0.0, 3.0], [0.1, 0.0, 0.0])
     hit = S.pick(m, vp, [0.0, 0.0])
     assert hit is not None
