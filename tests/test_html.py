@@ -19,20 +19,20 @@ from falloff.engine.errors import ExportError
 from falloff.engine.io import html as H
 from falloff.widget import colors as C
 
+from .geometry import grid
+
 DOCS = Path(__file__).resolve().parents[1] / "docs"
 
 
-def grid(n: int) -> Mesh:
-    X, Y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n), indexing="ij")
-    V = np.c_[X.ravel(), Y.ravel(), np.zeros(X.size)]
-    i = np.arange(n * n).reshape(n, n)
-    a, b, c, d = i[:-1, :-1].ravel(), i[1:, :-1].ravel(), i[1:, 1:].ravel(), i[:-1, 1:].ravel()
-    return Mesh(V, np.r_[np.c_[a, b, c], np.c_[a, c, d]], name="grid")
+def square(n: int) -> Mesh:
+    """The unit square as an n x n vertex grid (tests/geometry.grid) named "grid"."""
+    v, f, _, _ = grid(n, n)
+    return Mesh(v, f, name="grid")
 
 
 def strip_rig(n: int = 21, name: str = "lift") -> Rig:
     """FIG. 5C on an n x n grid: focal y >= 0.8, unaffected y <= 0.2, a joint at the top."""
-    m = grid(n)
+    m = square(n)
     y = m.vertices[:, 1]
     focal, unaffected = y >= 0.8 - 1e-9, y <= 0.2 + 1e-9
     d = Deformer(name, focal=focal, falloff=~focal & ~unaffected, warp=Warp.linear(),
@@ -78,7 +78,7 @@ def test_data_holds_the_rig_and_the_hand_geometry():
 
 
 def test_inferred_regions_are_marked():
-    m = grid(11)
+    m = square(11)
     rig = Rig(m, [Deformer("no focal", falloff=m.vertices[:, 1] > 0.25)], blend="anchor")
     codes = decode(H.page_data(rig.to_record())["deformers"][0]["regions"], "u1")
     reg = rig["no focal"].evaluate(rig.mesh).regions
