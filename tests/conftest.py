@@ -6,6 +6,7 @@
 - ``fig5c_strip``: the patent's FIG. 5C strip as ``(mesh, row)``.
 - ``raises``: ``pytest.raises`` for a :class:`~falloff.engine.errors.FalloffError` subclass whose
   message contains every given word (case-insensitive): the error names its fix.
+- ``sheet_rig``: :func:`tests.rigs.sheet_rig`, built once per test module (the export tests).
 - ``real_mesh``: ``real_mesh("homer")`` is ``data/meshes/homer.obj``, loaded once per run.
 - ``editor``: a :class:`~falloff.widget.WeightEditor` on a flat square, to drive with
   ``tests/mouse.py``.
@@ -24,6 +25,7 @@ from falloff.engine import Deformer, FalloffError, Mesh, Rig
 from falloff.widget import WeightEditor
 
 from .geometry import MESHES, grid, strip
+from .rigs import sheet_rig as _sheet_rig
 
 WATCHDOG_SECONDS = 300.0
 
@@ -59,6 +61,12 @@ def fig5c_strip():
     """The patent's FIG. 5C strip: 61 rows of 3 vertices, ``y = row / 60``; returns ``(mesh, row)``."""
     V, F, _col, row = strip()
     return Mesh(V, F), row
+
+
+@pytest.fixture(scope="module")
+def sheet_rig() -> Rig:
+    """Three overlapping deformers on an 11 x 6 sheet, anchor blend (see :func:`tests.rigs.sheet_rig`)."""
+    return _sheet_rig()
 
 
 @functools.cache

@@ -76,3 +76,32 @@ def assert_same_rig(a: Rig, b: Rig) -> None:
         assert da.fingerprint() == db.fingerprint()
     assert a.weights().tobytes() == b.weights().tobytes()
     assert a.deform().tobytes() == b.deform().tobytes()
+
+
+def sheet_rig() -> Rig:
+    """An 11 x 6 grid (2 x 1, named "sheet") with three overlapping edge-metric deformers, anchor blend:
+    "left" (pivot (0.2, 0.5, 0)), "right" (pivot (1.8, 0.5, 0)) and "mid" (position (1, 0.5, 0))."""
+    v, f, col, _ = grid(11, 6, width=2.0, height=1.0)
+    mesh = Mesh(v, f, name="sheet")
+    left = Deformer(
+        "left",
+        focal=np.flatnonzero(col <= 1),
+        falloff=np.flatnonzero((col > 1) & (col < 7)),
+        metric="edges",
+        control=MatrixControl(pivot=(0.2, 0.5, 0.0)),
+    )
+    right = Deformer(
+        "right",
+        focal=np.flatnonzero(col >= 9),
+        falloff=np.flatnonzero((col > 4) & (col < 9)),
+        metric="edges",
+        control=MatrixControl(pivot=(1.8, 0.5, 0.0)),
+    )
+    mid = Deformer(
+        "mid",
+        focal=np.flatnonzero(col == 5),
+        falloff=np.flatnonzero((col >= 3) & (col <= 7)),
+        metric="edges",
+        position=(1.0, 0.5, 0.0),
+    )
+    return Rig(mesh, [left, right, mid], blend="anchor")
