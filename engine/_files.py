@@ -195,7 +195,6 @@ def atomic_write(
     *,
     force: bool = False,
     sidecars: tuple[str, ...] = (),
-    before_replace: Callable[[str], None] | None = None,
 ) -> str:
     """Write ``data`` to ``path`` atomically; returns the file actually replaced (a link's target).
 
@@ -212,8 +211,6 @@ def atomic_write(
     sidecars : tuple of str
         Suffixes of files beside the target that belong to its old content (``"-wal"``) and are
         removed just before the new file is moved in.
-    before_replace : callable, optional
-        Called with the temporary path just before the move (fault injection in tests).
     """
     p = os.fspath(path)
     target = write_target(p, error, force=force)
@@ -229,8 +226,6 @@ def atomic_write(
             with open(tmp, "rb+") as f:
                 os.fsync(f.fileno())
         os.chmod(tmp, file_mode(target))
-        if before_replace is not None:
-            before_replace(tmp)
         remove_sidecars(target, sidecars)
         os.replace(tmp, target)
     except BaseException as exc:

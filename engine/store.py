@@ -8,7 +8,6 @@ so ``store.open_rig`` / ``store.save_rig`` (and ``Rig.open`` / ``Rig.save``) kee
 from __future__ import annotations
 
 import os
-from typing import Any
 
 from .io.lock import file_lock
 from .io.project import project_info, read_blended, write_record
@@ -33,7 +32,6 @@ def save_rig(
     *,
     overwrite: bool = False,
     lock_timeout: float = 30.0,
-    _before_replace: Any = None,
 ) -> None:
     """Write ``rig`` to an SQLite project file, atomically: ``write_record(rig.to_record(), path, ...)``.
 
@@ -47,7 +45,7 @@ def save_rig(
         When the folder is not writable, the target is not ours or read-only, the lock is not
         obtained, or the disk is full (the old file is then untouched).
     """
-    write_record(rig.to_record(), path, overwrite=overwrite, lock_timeout=lock_timeout, _before_replace=_before_replace)
+    write_record(rig.to_record(), path, overwrite=overwrite, lock_timeout=lock_timeout)
 
 
 def open_rig(path: str | os.PathLike[str]) -> Rig:

@@ -101,7 +101,6 @@ def write_record(
     *,
     overwrite: bool = False,
     lock_timeout: float = 30.0,
-    _before_replace: Any = None,
 ) -> None:
     """Write a rig's record to an SQLite project file, atomically.
 
@@ -163,9 +162,7 @@ def write_record(
 
         # The new file is a fresh database without a journal; whatever lies beside the old one
         # (a viewer's -wal, a hot -journal) belongs to the old content and goes with it.
-        atomic_write(
-            target, fill, ProjectFileError, force=overwrite, sidecars=_SIDECARS, before_replace=_before_replace
-        )
+        atomic_write(target, fill, ProjectFileError, force=overwrite, sidecars=_SIDECARS)
 
 
 def _write_db(tmp: str, mesh: Mesh, blend: str, rows: list[tuple], blended: np.ndarray, spec_model: str | None) -> None:
