@@ -196,18 +196,6 @@ class RigFiles:
         w = self.weights()
         write_weights(path, w, self.names, format, blend=self._blend, vertices=self.mesh.vertices, **kwargs)
 
-    def export_npz(self, path: str | os.PathLike[str]) -> None:
-        """Deprecated alias of ``export_weights(path, "npz")``, kept so older scripts run."""
-        self.export_weights(path, "npz")
-
-    def export_json(self, path: str | os.PathLike[str]) -> None:
-        """Deprecated alias of ``export_weights(path, "json")``, kept so older scripts run."""
-        self.export_weights(path, "json")
-
-    def export_maya(self, path: str | os.PathLike[str], **kwargs: Any) -> None:
-        """Deprecated alias of ``export_weights(path, "maya", **kwargs)``, kept so older scripts run."""
-        self.export_weights(path, "maya", **kwargs)
-
     def export_usd(self, path: str | os.PathLike[str]) -> None:
         """Write a UsdSkel ``.usda``: the mesh, one joint per deformer, jointIndices/jointWeights
         primvars (see :func:`falloff.engine.io.usd.write_usda`; no USD library needed to write it)."""

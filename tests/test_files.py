@@ -24,7 +24,7 @@ def test_written_files_get_ordinary_permissions(sheet_rig, tmp_path):
             sheet_rig.export_weights(p)
         assert stat.S_IMODE(p.stat().st_mode) == expect, name
     os.chmod(tmp_path / "a.json", 0o640)  # replacing a file keeps its permissions
-    sheet_rig.export_json(tmp_path / "a.json")
+    sheet_rig.export_weights(tmp_path / "a.json", "json")
     assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o640
 
 

@@ -88,9 +88,9 @@ def test_weight_files_hold_one_row_per_cv(tmp_path):
     rig = _surface_rig()
     W = rig.weights()
     n = rig.model.n_points
-    rig.export_npz(tmp_path / "w.npz")
-    rig.export_json(tmp_path / "w.json")
-    rig.export_maya(tmp_path / "w.xml")
+    rig.export_weights(tmp_path / "w.npz", "npz")
+    rig.export_weights(tmp_path / "w.json", "json")
+    rig.export_weights(tmp_path / "w.xml")
     for reader, name in ((read_npz, "w.npz"), (read_json, "w.json"), (read_maya, "w.xml")):
         w, names = reader(tmp_path / name, n_vertices=n)
         assert names == rig.names and w.shape == (n, 2)

@@ -21,10 +21,10 @@ def test_weight_files_round_trip_exactly(sheet_rig, tmp_path, ext):
 
 
 def test_npz_and_json_layout(sheet_rig, tmp_path):
-    sheet_rig.export_npz(tmp_path / "w.npz")
+    sheet_rig.export_weights(tmp_path / "w.npz", "npz")
     with np.load(tmp_path / "w.npz", allow_pickle=False) as z:
         assert z["weights"].dtype == np.float64 and list(z["names"]) == sheet_rig.names
-    sheet_rig.export_json(tmp_path / "w.json")
+    sheet_rig.export_weights(tmp_path / "w.json", "json")
     doc = json.loads((tmp_path / "w.json").read_text())
     assert doc["format"] == "falloff-weights" and doc["deformers"] == sheet_rig.names
     assert doc["weights"]["left"] == sheet_rig.weights()[:, 0].tolist()
@@ -32,7 +32,7 @@ def test_npz_and_json_layout(sheet_rig, tmp_path):
 
 def test_maya_xml_layout(sheet_rig, tmp_path):
     path = tmp_path / "w.xml"
-    sheet_rig.export_maya(path, deformer="skinCluster7")
+    sheet_rig.export_weights(path, deformer="skinCluster7")
     root = ET.parse(path).getroot()
     assert root.tag == "deformerWeight" and root.find("headerInfo") is not None
     shape = root.find("shape")
@@ -80,7 +80,7 @@ def test_reads_a_maya_written_file(tmp_path):
 
 def test_import_weights_into_a_rig(sheet_rig, tmp_path):
     path = tmp_path / "w.xml"
-    sheet_rig.export_maya(path)
+    sheet_rig.export_weights(path)
     fresh = Rig(sheet_rig.mesh, [Deformer(n, position=(0, 0, 0)) for n in sheet_rig.names], blend="none")
     assert fresh.import_weights(path) == sheet_rig.names
     assert fresh.weights().tobytes() == sheet_rig.weights().tobytes()
@@ -95,7 +95,7 @@ def test_import_weights_into_a_rig(sheet_rig, tmp_path):
 
 def test_bad_weight_files(sheet_rig, tmp_path):
     n = sheet_rig.mesh.n_vertices
-    sheet_rig.export_npz(tmp_path / "w.npz")
+    sheet_rig.export_weights(tmp_path / "w.npz", "npz")
     with pytest.raises(ExportError, match="another mesh"):
         W.read_npz(tmp_path / "w.npz", n_vertices=n + 1)
     np.savez(tmp_path / "obj.npz", weights=np.array([[object()]], dtype=object), names=np.array(["a"]))

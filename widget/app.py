@@ -256,7 +256,7 @@ class FalloffApp(W.VBox):
                 elif suffix == ".glb":
                     rig.export_gltf(path)
                 elif suffix == ".npz":
-                    rig.export_npz(path)
+                    rig.export_weights(path, "npz")
                 elif suffix == ".html":
                     rig.export_html(path, title=f"{stem} (falloff)")
                 else:

@@ -51,12 +51,8 @@ def write_outputs(item: BakeItem, rig: Rig, stages: dict[str, float] | None = No
         path = item.output(fmt)
         if fmt == "gltf":
             rig.export_gltf(path)
-        elif fmt == "npz":
-            rig.export_npz(path)
-        elif fmt == "maya":
-            rig.export_maya(path)
-        elif fmt == "json":
-            rig.export_json(path)
+        elif fmt in ("npz", "maya", "json"):
+            rig.export_weights(path, fmt)
         else:
             rig.export_usd(path)
         files.append(path)

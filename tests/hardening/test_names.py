@@ -25,7 +25,7 @@ def test_maya_xml_never_holds_control_characters(tmp_path, name):
     rig = C.base_rig()
     rig.rename("a", name)
     with pytest.raises(ExportError, match="XML cannot hold"):
-        rig.export_maya(tmp_path / "w.xml")
+        rig.export_weights(tmp_path / "w.xml")
     assert not (tmp_path / "w.xml").exists()
     rig.save(tmp_path / "p.falloff")
     (r,) = bake([tmp_path / "p.falloff"], tmp_path / "o", "maya", mode="serial")
@@ -36,7 +36,7 @@ def test_maya_xml_keeps_tabs_and_newlines(tmp_path):
     """Item 8: what XML can hold (tab, newline, any Unicode letter) round-trips exactly."""
     rig = C.base_rig()
     rig.rename("a", "tab\there\nand é 日本")
-    rig.export_maya(tmp_path / "w.xml")
+    rig.export_weights(tmp_path / "w.xml")
     _, names = export.read_maya(tmp_path / "w.xml")
     assert names == ["tab\there\nand é 日本", "b"]
 
@@ -70,7 +70,7 @@ def test_a_file_name_that_is_not_utf8(tmp_path):
     rig = Rig(m, [Deformer("a", focal=[0], falloff=[1, 2])])
     rig.save(tmp_path / "p.falloff")
     assert Rig.open(tmp_path / "p.falloff").mesh.name == m.name
-    rig.export_maya(os.fsdecode(os.fsencode(str(tmp_path)) + b"/\xffw.xml"))  # a path XML cannot hold verbatim
+    rig.export_weights(os.fsdecode(os.fsencode(str(tmp_path)) + b"/\xffw.xml"))  # a path XML cannot hold verbatim
 
 
 # ------------------------------------------------------------------------- USD tokens (item 13)

@@ -304,7 +304,7 @@ rig = Rig.open(sys.argv[1])
 rig.mesh  # everything computed before the disk "fills"
 rig.weights()
 _out = {}
-calls = (("save", lambda: rig.save(sys.argv[1]), 65536), ("npz", lambda: rig.export_npz(sys.argv[2]), 1024))
+calls = (("save", lambda: rig.save(sys.argv[1]), 65536), ("npz", lambda: rig.export_weights(sys.argv[2], "npz"), 1024))
 for what, call, limit in calls:
     resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
     try:

@@ -46,7 +46,7 @@ def test_fifos_fail_fast_everywhere(tmp_path):
         with pytest.raises(ProjectFileError, match="FIFO"):
             rig.save(C.fifo(tmp_path, "out.falloff"))
         with pytest.raises(ExportError, match="FIFO"):
-            rig.export_npz(C.fifo(tmp_path, "out.npz"))
+            rig.export_weights(C.fifo(tmp_path, "out.npz"), "npz")
         project = C.base_project(tmp_path)
         (r,) = bake([project], tmp_path / "o", "npz", target_mesh=C.fifo(tmp_path, "dense.obj"), mode="serial")
     assert r.status == "failed" and "FIFO" in r.error
@@ -137,9 +137,9 @@ def test_save_writes_through_symlinks(tmp_path):
     os.symlink(tmp_path / "store" / "made.falloff", dangling)
     rig.save(dangling)
     assert dangling.is_symlink() and Rig.open(tmp_path / "store" / "made.falloff").mesh.name == "changed"
-    rig.export_npz(tmp_path / "w.npz")
+    rig.export_weights(tmp_path / "w.npz", "npz")
     os.symlink(tmp_path / "w.npz", tmp_path / "wl.npz")
-    rig.export_npz(tmp_path / "wl.npz")
+    rig.export_weights(tmp_path / "wl.npz", "npz")
     assert (tmp_path / "wl.npz").is_symlink()
 
 
@@ -156,7 +156,7 @@ def test_read_only_files_are_respected_unless_forced(tmp_path):
     rig.save(p, overwrite=True)
     assert Rig.open(p).mesh.name == "changed" and stat.S_IMODE(p.stat().st_mode) == 0o444
     w = tmp_path / "w.json"
-    rig.export_json(w)
+    rig.export_weights(w, "json")
     os.chmod(w, 0o444)
     with pytest.raises(ExportError, match="read-only"):
-        rig.export_json(w)
+        rig.export_weights(w, "json")
