@@ -353,10 +353,6 @@ class Rig(RigEdits, RigFiles, History):
         with self.transaction(f"blend {mode}"):
             self._blend = mode
 
-    def set_blend(self, mode: str) -> None:
-        """Same as ``rig.blend = mode``."""
-        self.blend = mode
-
     # ------------------------------------------------------------------ weights
     @property
     def stats(self) -> dict[str, int]:

@@ -145,7 +145,7 @@ def test_anchor_and_none(mesh, rig):
     rig.blend = "anchor"
     np.testing.assert_allclose(rig.weights(), _by_hand(mesh, rig.deformers, "anchor"), atol=1e-15)
     assert np.all(rig.weights().sum(axis=1) <= 1 + 1e-12)
-    rig.set_blend("none")
+    rig.blend = "none"
     np.testing.assert_array_equal(rig.weights(), rig.raw_weights())
     with pytest.raises(FalloffError):
         rig.blend = "mix"

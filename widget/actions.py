@@ -114,7 +114,7 @@ class DeformerActions:
     def set_blend(self, mode: str) -> None:
         """Set how the rig blends its deformers (:data:`falloff.engine.blend.BLEND_MODES`)."""
         with self.lock:
-            self._guard(lambda: self.rig.set_blend(mode))
+            self._guard(lambda: setattr(self.rig, "blend", mode))
 
     def set_control_kind(self, kind: str) -> None:
         """Give the active deformer a fresh control of ``kind`` (see :func:`paint.default_control`)."""

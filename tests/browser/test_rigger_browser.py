@@ -241,7 +241,7 @@ def _drag_handle(p: LabPage, k: int, dx: float, fine: bool = False) -> None:
 
 def test_pose_sliders_follow_undo_redo_code_and_rest(page):
     p = page
-    p.run("editor.rig.set_regions(0, focal=HEAD, falloff=NECK); editor.rig.set_blend('anchor')")
+    p.run("editor.rig.set_regions(0, focal=HEAD, falloff=NECK); editor.rig.blend = 'anchor'")
     p.click_button("falloff-display", "Deformed")
     p.page.locator(".falloff-deformers select").nth(1).select_option(label="Joint (matrix)")
     settle(p)
@@ -379,7 +379,7 @@ def test_deformed_display_paints_what_is_shown(page):
     p = page
     p.click_button("falloff-display", "Deformed")
     p.run(  # the head moves aside on its joint
-        "editor.rig.set_regions(0, focal=HEAD, falloff=NECK); editor.rig.set_blend('anchor')\n"
+        "editor.rig.set_regions(0, focal=HEAD, falloff=NECK); editor.rig.blend = 'anchor'\n"
         "editor.rig.set_control(0, _P.default_control(editor.rig, 0, 'matrix').translate([0.12, 0.0, 0.0]))"
     )
     p.click(".falloff-add-deformer")
