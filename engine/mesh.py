@@ -393,7 +393,7 @@ class Mesh(EdgeGraph):
         """The "along edges" metric's reusable Dijkstra front (:class:`falloff.engine.fmm.EdgeMarcher`)."""
         return EdgeMarcher(self.graph)
 
-    def check(self) -> dict[str, int]:
+    def report(self) -> dict[str, int]:
         """Count the problems a user should know about (uses open3d's manifold checks).
 
         Returns

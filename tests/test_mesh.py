@@ -158,7 +158,7 @@ def test_check_and_clean_duplicated_vertices():
     # two triangles that share an edge geometrically but not by index
     V = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]]
     m = Mesh(V, [[0, 1, 2], [3, 5, 4]])
-    report = m.check()
+    report = m.report()
     assert report["duplicated_vertices"] == 2 and report["components"] == 2
     clean, index_map = m.cleaned()
     assert clean.n_vertices == 4 and clean.n_components == 1

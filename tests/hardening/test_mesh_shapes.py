@@ -130,7 +130,7 @@ def test_duplicated_vertices_split_the_surface_until_cleaned(strip61, metric, va
     V2 = np.r_[V, V[seam]]
     row2 = np.r_[row, row[seam]]
     m = Mesh(V2, F2)
-    assert m.n_components == 2 and m.check()["duplicated_vertices"] == len(seam)
+    assert m.n_components == 2 and m.report()["duplicated_vertices"] == len(seam)
     d = Deformer("fig5c", focal=row2 >= 60, falloff=(row2 > 0) & (row2 < 60), metric=metric, warp=LIN)
     ev = d.evaluate(m)
     valid(ev.weights, len(V2))
