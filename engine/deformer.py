@@ -20,7 +20,7 @@ from ._checks import vertex_indices
 from .controls import control_from_dict
 from .corrections import correction_pairs, without
 from .cvnet import points_of
-from .distance import check_metric
+from .distance import metric_name
 from .errors import ControlError, RegionError, WarpError, qclip
 from .warp import KINDS as WARP_KINDS
 from .warp import Warp
@@ -109,7 +109,7 @@ class Deformer:
 
     def __setattr__(self, key: str, value: Any) -> None:
         if key == "metric":
-            value = check_metric(value)
+            value = metric_name(value)
         elif key == "warp":
             if isinstance(value, str):  # a warp kind by name: Deformer(warp="cubic")
                 if value not in WARP_KINDS:
@@ -256,7 +256,7 @@ class Deformer:
         return p
 
     # ------------------------------------------------------------------ evaluation
-    def check(self, mesh: Mesh) -> None:
+    def validate(self, mesh: Mesh) -> None:
         """Raise :class:`RegionError` if a selection or correction does not fit ``mesh``."""
         mesh = points_of(mesh)
         n = mesh.n_vertices

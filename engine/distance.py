@@ -46,7 +46,7 @@ _ALIASES = {
 }
 
 
-def check_metric(metric: Any, mesh: Mesh | None = None) -> str:
+def metric_name(metric: Any, mesh: Mesh | None = None) -> str:
     """Return the canonical metric name, or raise :class:`MetricError` naming the choices."""
     key = metric.strip().lower() if isinstance(metric, str) else None
     if key not in _ALIASES:
@@ -149,7 +149,7 @@ def distances_at(
     with the region, not the mesh. ``regions``/``blocked`` keep the front out of the interior
     of its own source region (see :meth:`falloff.engine.fmm.Marcher.sparse`).
     """
-    metric = check_metric(metric, mesh)
+    metric = metric_name(metric, mesh)
     targets = np.asarray(targets, dtype=np.int64)
     sources = np.asarray(sources, dtype=np.int64)
     lim = np.inf if limit is None else float(limit)
@@ -180,14 +180,14 @@ def distances_at(
     return out
 
 
-def distances_at_pair(mesh: Mesh, jobs: list[dict[str, Any]]) -> list[np.ndarray]:
+def run_distance_jobs(mesh: Mesh, jobs: list[dict[str, Any]]) -> list[np.ndarray]:
     """Run several :func:`distances_at` queries at once (the focal and the falloff front).
 
     Each job is a dict of :func:`distances_at` keyword arguments plus ``sources``, ``targets``,
     ``metric``. The fronts release the GIL, so two run in parallel on two cores.
     """
     small = max((len(job["targets"]) for job in jobs), default=0) < _PARALLEL_TARGETS
-    if len(jobs) < 2 or small or check_metric(jobs[0]["metric"]) == "space":
+    if len(jobs) < 2 or small or metric_name(jobs[0]["metric"]) == "space":
         return [distances_at(mesh, **job) for job in jobs]
     futures = [_pool().submit(distances_at, mesh, **job) for job in jobs[1:]]
     first = distances_at(mesh, **jobs[0])
@@ -223,7 +223,7 @@ def distance_field(
         +inf where a vertex is unreachable (another connected component) or beyond ``limit``.
     """
     mesh = points_of(mesh)  # a parametric model: distances between its control points
-    metric = check_metric(metric, mesh)
+    metric = metric_name(metric, mesh)
     src = as_source_indices(mesh, sources)
     lim = np.inf if limit is None else float(limit)
     d0 = None

@@ -201,7 +201,7 @@ def transfer_regions(
     """
     proxy = _as_mesh(proxy_mesh, "proxy mesh")
     dense = _as_mesh(dense_mesh, "dense mesh")
-    deformer.check(proxy)
+    deformer.validate(proxy)
     corr = correspondence if correspondence is not None else closest_points(proxy, dense.vertices, tolerance=tolerance)
     if corr.n_proxy != proxy.n_vertices or len(corr.bary) != dense.n_vertices:
         raise FalloffError("the correspondence was computed for other meshes")
@@ -223,6 +223,6 @@ def transfer_rig(
     corr = closest_points(rig.mesh, dense.vertices, tolerance=tolerance)
     record = rig.to_record(weights=False)
     for r in record.deformers:
-        r.deformer.check(rig.mesh)
+        r.deformer.validate(rig.mesh)
     moved = tuple(dataclasses.replace(r, deformer=_transfer(r.deformer, corr, threshold)) for r in record.deformers)
     return Rig.from_record(RigRecord(dense, record.blend, moved))

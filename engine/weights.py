@@ -13,7 +13,7 @@ that only the focal front reaches gets ``max_weight``; weights are never NaN.
 
 The data goes down once: :func:`falloff.engine.regions.resolve_regions` gives the masks, the
 boundaries and any whole-mesh field it marched while inferring; the fronts that are still needed
-run in :func:`falloff.engine.distance.distances_at_pair`. Heavy state lives on the mesh (graphs,
+run in :func:`falloff.engine.distance.run_distance_jobs`. Heavy state lives on the mesh (graphs,
 trees, solver work arrays); here only each deformer's last distances are kept (for as long as the
 deformer lives), so changing the warp or limits re-runs only the cheap part.
 """
@@ -28,7 +28,7 @@ import numpy as np
 
 from .corrections import apply_corrections
 from .cvnet import points_of
-from .distance import distances_at_pair
+from .distance import run_distance_jobs
 from .fmm import FOCAL, UNAFFECTED
 from .regions import Regions, resolve_regions
 
@@ -76,7 +76,7 @@ def _distances(d: Deformer, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray
     last = _FRONTS.get(d)
     if last is not None and last["key"] == key:
         return last["regions"], last["fo"], last["d_focal"], last["d_falloff"]
-    d.check(mesh)
+    d.validate(mesh)
     regions = resolve_regions(mesh, focal, falloff, metric=d.metric, position=pos)
     fo = np.flatnonzero(regions.falloff)
     painted = (focal, fo)
@@ -95,7 +95,7 @@ def _distances(d: Deformer, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray
                 "regions": painted,
                 "blocked": blocked,
             }
-    results = dict(zip(jobs, distances_at_pair(mesh, list(jobs.values())), strict=True))
+    results = dict(zip(jobs, run_distance_jobs(mesh, list(jobs.values())), strict=True))
     for name, full in regions.fields.items():
         results[name] = full[fo]
     d_fc, d_fo = results["focal"], results["falloff"]

@@ -41,7 +41,7 @@ def test_warp_change_reuses_the_distances(fig5c_strip, monkeypatch):
     d = Deformer("cache", focal=row >= 60, falloff=(row > 0) & (row < 60))
     d.weights(mesh)
     calls = []
-    monkeypatch.setattr(W, "distances_at_pair", lambda *a, **k: calls.append(1))
+    monkeypatch.setattr(W, "run_distance_jobs", lambda *a, **k: calls.append(1))
     d.warp = Warp.linear()
     assert np.allclose(d.weights(mesh), row / 60) and not calls
     d.falloff = (row > 5) & (row < 60)

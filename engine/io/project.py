@@ -324,7 +324,7 @@ def _read_record(con: sqlite3.Connection, path: str) -> RigRecord:
                     f"vertices 0..{n - 1}; the file is damaged"
                 )
         try:
-            d.check(mesh)  # a stored mask of the wrong length fails here, not at weights()
+            d.validate(mesh)  # a stored mask of the wrong length fails here, not at weights()
         except FalloffError as exc:
             raise ProjectFileError(f"{path}: deformer {qclip(dname, 80)} does not fit the mesh ({exc})") from None
         color = text_cell(color, "a colour", path, 64)
