@@ -19,6 +19,7 @@ from .errors import (
     EmptyMeshError,
     ExportError,
     FalloffError,
+    GltfFileError,
     MeshError,
     MeshFileError,
     MetricError,
@@ -29,6 +30,7 @@ from .errors import (
     RigError,
     UnknownDeformerError,
     WarpError,
+    WeightsFileError,
 )
 from .mesh import Mesh
 from .nurbs import NurbsSurface
@@ -47,6 +49,7 @@ __all__ = [
     "Evaluation",
     "ExportError",
     "FalloffError",
+    "GltfFileError",
     "Mesh",
     "MeshError",
     "MeshFileError",
@@ -63,6 +66,7 @@ __all__ = [
     "UnknownDeformerError",
     "Warp",
     "WarpError",
+    "WeightsFileError",
     "distance_field",
     "resolve_regions",
 ]

@@ -84,6 +84,15 @@ class ProjectFileError(FalloffError, OSError):
     """A project file is missing, corrupt, not a falloff project, or from a newer version."""
 
 
+class WeightsFileError(FalloffError, OSError):
+    """A weights file (``.npz``, JSON or Maya deformerWeights XML) cannot be read: missing, not a
+    regular file, too large, truncated or not what its extension says."""
+
+
+class GltfFileError(FalloffError, OSError):
+    """A glTF file (``.glb`` / ``.gltf``) cannot be read: missing, not a regular file, too large or damaged."""
+
+
 class ExportError(FalloffError, ValueError):
     """An export cannot be written as asked."""
 

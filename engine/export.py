@@ -4,8 +4,9 @@ The public import path of :mod:`falloff.engine.io.gltf` and :mod:`falloff.engine
 where the code lives.
 
 All writers are atomic (a temporary file in the same folder, then ``os.replace``), and all
-readers validate what they read and raise :class:`~falloff.engine.errors.ExportError` (or
-:class:`~falloff.engine.errors.ProjectFileError` for unreadable files) naming the problem.
+readers validate what they read and raise :class:`~falloff.engine.errors.ExportError` (or, for
+unreadable files, :class:`~falloff.engine.errors.WeightsFileError` and
+:class:`~falloff.engine.errors.GltfFileError`) naming the problem.
 No pickle: ``.npz`` is read with ``allow_pickle=False``.
 
 glTF layout (:func:`write_gltf`): one skinned mesh node and a joint hierarchy

@@ -7,7 +7,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, ExportError, FalloffError, ProjectFileError, Rig
+from falloff.engine import Deformer, ExportError, FalloffError, Rig, WeightsFileError
 from falloff.engine.io import weightfiles as W
 
 
@@ -102,7 +102,7 @@ def test_bad_weight_files(sheet_rig, tmp_path):
     with pytest.raises(ExportError, match="pickle"):
         W.read_npz(tmp_path / "obj.npz")
     (tmp_path / "cut.npz").write_bytes((tmp_path / "w.npz").read_bytes()[:40])
-    with pytest.raises(ProjectFileError):
+    with pytest.raises(WeightsFileError):
         W.read_npz(tmp_path / "cut.npz")
     (tmp_path / "other.json").write_text('{"hello": 1}')
     with pytest.raises(ExportError, match="not a falloff weights file"):
@@ -115,7 +115,7 @@ def test_bad_weight_files(sheet_rig, tmp_path):
         W.read_maya(tmp_path / "bad.xml")
     with pytest.raises(ExportError, match="extension"):
         sheet_rig.export_weights(tmp_path / "w.csv")
-    with pytest.raises(ProjectFileError, match="no such file"):
+    with pytest.raises(WeightsFileError, match="no such file"):
         W.read_weights(tmp_path / "missing.json")
 
 

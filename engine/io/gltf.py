@@ -18,7 +18,7 @@ import numpy as np
 import pygltflib as g
 
 from .._files import atomic_write, check_regular
-from ..errors import ExportError, ProjectFileError, qclip
+from ..errors import ExportError, GltfFileError, qclip
 from .weightfiles import MAX_READ, check_matrix
 
 if TYPE_CHECKING:
@@ -292,16 +292,16 @@ def read_gltf_weights(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndar
 
     Decodes the first primitive's JOINTS_0 / WEIGHTS_0 accessors with pygltflib and numpy. Every
     index, offset and count in the file is checked against what the file holds, so a hostile
-    file gives :class:`ExportError` (or :class:`ProjectFileError` when unreadable), nothing else.
+    file gives :class:`ExportError` (or :class:`GltfFileError` when unreadable), nothing else.
     """
     p = os.fspath(path)
-    check_regular(p, "glTF file", ProjectFileError)
+    check_regular(p, "glTF file", GltfFileError)
     if os.path.getsize(p) > MAX_READ:
-        raise ProjectFileError(f"{p} is {os.path.getsize(p)} bytes, more than falloff reads for a glTF file")
+        raise GltfFileError(f"{p} is {os.path.getsize(p)} bytes, more than falloff reads for a glTF file")
     try:
         gltf = g.GLTF2().load(p)
     except Exception as exc:  # pygltflib raises many kinds
-        raise ProjectFileError(f"cannot read glTF {p}: {type(exc).__name__}: {qclip(str(exc), 200)}") from None
+        raise GltfFileError(f"cannot read glTF {p}: {type(exc).__name__}: {qclip(str(exc), 200)}") from None
     try:
         return _gltf_skin(gltf, p, g)
     except (TypeError, IndexError, KeyError, ValueError, AttributeError, OverflowError, binascii.Error) as exc:

@@ -1,6 +1,6 @@
 """Weight files: ``.npz``, JSON and Maya deformerWeights XML, written atomically and read back with
 every size checked before anything is allocated (:class:`~falloff.engine.errors.ExportError`, or
-:class:`~falloff.engine.errors.ProjectFileError` for unreadable files). No pickle: ``.npz`` is read
+:class:`~falloff.engine.errors.WeightsFileError` for unreadable files). No pickle: ``.npz`` is read
 with ``allow_pickle=False``. Arrays and names in, arrays and names out: never a Rig."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from defusedxml import DefusedXmlException
 from defusedxml.ElementTree import ParseError, fromstring
 
 from .._files import atomic_write, read_regular
-from ..errors import ExportError, ProjectFileError, qclip
+from ..errors import ExportError, WeightsFileError, qclip
 
 if TYPE_CHECKING:
     pass
@@ -63,7 +63,7 @@ def check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[s
 
 
 def _read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    return read_regular(path, "file", ProjectFileError, MAX_READ)
+    return read_regular(path, "file", WeightsFileError, MAX_READ)
 
 
 def _check_read(w: np.ndarray, names: list[str], n_vertices: int | None, path: str) -> None:
@@ -216,7 +216,7 @@ def read_npz(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> 
             w = np.asarray(z["weights"])
             names = z["names"]
     except (zipfile.BadZipFile, EOFError, OSError, zlib.error) as exc:
-        raise ProjectFileError(f"{p} is not a readable .npz file ({exc}); it may be truncated") from None
+        raise WeightsFileError(f"{p} is not a readable .npz file ({exc}); it may be truncated") from None
     except ValueError as exc:  # object arrays need pickle: refused
         raise ExportError(f"{p} holds data that needs pickle to load, which falloff never runs ({exc})") from None
     if w.ndim != 2 or w.dtype.kind not in "fiu":
@@ -256,7 +256,7 @@ def read_json(path: str | os.PathLike[str], *, n_vertices: int | None = None) ->
     try:
         doc = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
-        raise ProjectFileError(f"{p} is not valid JSON ({exc}); it may be truncated") from None
+        raise WeightsFileError(f"{p} is not valid JSON ({exc}); it may be truncated") from None
     if not isinstance(doc, dict) or doc.get("format") != JSON_FORMAT:
         raise ExportError(f'{p} is JSON but not a falloff weights file (no "format": "{JSON_FORMAT}")')
     ver = doc.get("version")
@@ -409,7 +409,7 @@ def read_maya(
             f"{p} declares a DOCTYPE or entities ({type(exc).__name__}); deformerWeights files have none, refusing it"
         ) from None
     except (ParseError, ValueError, LookupError) as exc:  # LookupError: an unknown declared encoding
-        raise ProjectFileError(f"{p} is not well-formed XML ({qclip(str(exc), 200)}); it may be truncated") from None
+        raise WeightsFileError(f"{p} is not well-formed XML ({qclip(str(exc), 200)}); it may be truncated") from None
     if root.tag != "deformerWeight":
         raise ExportError(f"{p} is XML but not a Maya deformerWeights file (root <{qclip(root.tag, 60)}>)")
     cols: list[tuple[str, dict[int, float], float]] = []

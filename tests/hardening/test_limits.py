@@ -89,7 +89,7 @@ def test_declared_size_bombs_fail_before_allocating(tmp_path):
         *map(str, files),
     )
     for f in files:
-        assert res[str(f)].split(":")[0] in ("ExportError", "MeshFileError", "ProjectFileError"), res[str(f)]
+        assert res[str(f)].split(":")[0] in ("ExportError", "MeshFileError", "WeightsFileError"), res[str(f)]
     assert res["grew_mb"] < 150, res  # the bombs declared 6.3 GB, 30 GiB and more
 
 

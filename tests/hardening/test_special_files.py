@@ -14,7 +14,7 @@ import stat
 from pathlib import Path
 
 import pytest
-from falloff.engine import Mesh, MeshFileError, ProjectFileError, Rig, export
+from falloff.engine import GltfFileError, Mesh, MeshFileError, ProjectFileError, Rig, WeightsFileError, export
 from falloff.engine.bake import bake, expand_projects
 from falloff.engine.cli import main
 from falloff.engine.errors import ExportError
@@ -39,9 +39,9 @@ def test_fifos_fail_fast_everywhere(tmp_path):
             with pytest.raises(MeshFileError, match="FIFO"):
                 Mesh.load(C.fifo(tmp_path, f"m.{ext}"))
         for w in _weights_files(tmp_path):
-            with pytest.raises(ProjectFileError, match="FIFO"):
+            with pytest.raises(WeightsFileError, match="FIFO"):
                 rig.import_weights(w)
-        with pytest.raises(ProjectFileError, match="FIFO"):
+        with pytest.raises(GltfFileError, match="FIFO"):
             export.read_gltf_weights(C.fifo(tmp_path, "g.glb"))
         with pytest.raises(ProjectFileError, match="FIFO"):
             rig.save(C.fifo(tmp_path, "out.falloff"))
@@ -83,7 +83,7 @@ def test_devices_and_sockets_fail_fast(tmp_path):
                 Mesh.load(tmp_path / "z.obj")
             with pytest.raises(ProjectFileError, match="character device"):
                 Rig.open(tmp_path / "z.falloff")
-            with pytest.raises(ProjectFileError, match="character device"):
+            with pytest.raises(WeightsFileError, match="character device"):
                 export.read_npz(tmp_path / "z.npz")
             with pytest.raises(ProjectFileError):
                 Rig.open(tmp_path / "s.falloff")
