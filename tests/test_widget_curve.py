@@ -55,6 +55,22 @@ def test_drag_is_live_then_final():
     assert np.all(np.diff(ed.points[:, 0]) > 0)
 
 
+def test_a_drag_event_moves_the_point_before_the_xy_sync():
+    calls, cb = recorder()
+    ed = WarpCurveEditor(on_change=cb)  # cubic: the drag makes it custom through its points
+    cubic = Warp.cubic()(np.array([0, 0.25, 0.5, 0.75, 1]))
+    # what the browser sends on each drag step: bqplot's custom "drag" message, point in data units
+    ed.handles._handle_custom_msgs(None, {"event": "drag", "point": {"x": 0.5, "y": 0.8}, "index": 2})
+    assert ed.kind == "custom" and calls and calls[-1][1] is False
+    np.testing.assert_allclose(ed.points[:, 1], [0, cubic[1], 0.8, max(cubic[3], 0.8), 1])
+    assert calls[-1][0] == Warp.custom(ed.points)
+    n = len(calls)
+    # the x/y sync of the same step arrives later: nothing new to do
+    with ed.handles.hold_sync():
+        ed.handles.x, ed.handles.y = ed.points[:, 0], ed.points[:, 1]
+    assert len(calls) == n
+
+
 def test_add_and_remove_points():
     calls, cb = recorder()
     ed = WarpCurveEditor(on_change=cb)

@@ -91,6 +91,9 @@ class WarpCurveEditor:
             update_on_move=True,
         )
         self.handles.observe(self._on_drag, names=["x", "y"])
+        # bqplot's "drag" event carries the point at once; its x/y sync can wait a round trip
+        # behind the previous message (the widget protocol's throttle), ~100 ms on a busy kernel
+        self.handles.on_drag(self._on_drag_event)
         self.handles.on_drag_end(self._on_drag_end)
         self.handles.on_drag_start(self._on_drag_start)
         ax = bq.Axis(
@@ -301,10 +304,24 @@ class WarpCurveEditor:
             return
         x = np.asarray(self.handles.x, dtype=np.float64)
         y = np.asarray(self.handles.y, dtype=np.float64)
-        shown = self.handle_points()
-        if x.shape != y.shape or len(x) != len(shown):
+        if x.shape == y.shape:
+            self._drag_to(np.c_[x, y])
+
+    def _on_drag_event(self, _mark: Any, event: dict) -> None:
+        """A drag step: point ``event["index"]`` is at ``event["point"]`` (data coordinates)."""
+        point, idx = event.get("point") or {}, event.get("index")
+        if idx is None or "x" not in point or "y" not in point:
             return
-        new = np.c_[x, y]
+        new = self.handle_points().copy()
+        if 0 <= int(idx) < len(new):
+            new[int(idx)] = (float(point["x"]), float(point["y"]))
+            self._drag_to(new)
+
+    def _drag_to(self, new: np.ndarray) -> None:
+        """The shown points were dragged to ``new`` (k, 2): update the curve and the weights."""
+        shown = self.handle_points()
+        if len(new) != len(shown):
+            return
         moved = np.flatnonzero(np.any(np.abs(new - shown) > 1e-12, axis=1))
         if not moved.size:
             return
