@@ -8,6 +8,7 @@ Screenshots go to ``test-artifacts/browser/``.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -20,6 +21,8 @@ from pathlib import Path
 
 import nbformat
 import pytest
+
+from .labpage import LabPage
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts" / "browser"
@@ -62,28 +65,33 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-def write_notebook(path: Path, mesh: Path, width: int = 640, height: int = 480) -> None:
-    """The notebook a person would write: load a mesh into a Rig and show the editor."""
+def write_cells(path: Path, *cells: str, markdown: str | None = None) -> None:
+    """A notebook of code ``cells`` (after an optional ``markdown`` title), Python 3 kernel."""
     nb = nbformat.v4.new_notebook()
     nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nb.cells = [
-        nbformat.v4.new_markdown_cell(f"# Weight editor on `{mesh.name}`"),
-        nbformat.v4.new_code_cell(
-            "from falloff.engine import Mesh, Rig\n"
-            "from falloff.widget import WeightEditor\n\n"
-            f"rig = Rig(Mesh.load({str(mesh)!r}))\n"
-            f"editor = WeightEditor(rig, width={width}, height={height})\n"
-            "editor"
-        ),
+    nb.cells = ([nbformat.v4.new_markdown_cell(markdown)] if markdown else []) + [
+        nbformat.v4.new_code_cell(c) for c in cells
     ]
     nbformat.write(nb, str(path))
 
 
-def start_lab(base: Path, root: Path, cwd: Path | None = None, env: dict | None = None) -> tuple[subprocess.Popen, str]:
-    """Start JupyterLab on a free localhost port with every Jupyter folder isolated under ``base``.
+def write_notebook(path: Path, mesh: Path, width: int = 640, height: int = 480) -> None:
+    """The notebook a person would write: load a mesh into a Rig and show the editor."""
+    write_cells(
+        path,
+        "from falloff.engine import Mesh, Rig\n"
+        "from falloff.widget import WeightEditor\n\n"
+        f"rig = Rig(Mesh.load({str(mesh)!r}))\n"
+        f"editor = WeightEditor(rig, width={width}, height={height})\n"
+        "editor",
+        markdown=f"# Weight editor on `{mesh.name}`",
+    )
 
-    Serves ``root``; returns the process and its URL once ``/api/status`` answers. Also used by
-    ``docs/editor_png.py`` for the README screenshot.
+
+def isolated_env(base: Path, env: dict | None = None) -> dict:
+    """``env`` (default: this process's) with every Jupyter folder under ``base``, made if missing.
+
+    Nothing of the user's Jupyter settings is read or written by a server started with it.
     """
     full = dict(os.environ if env is None else env)
     for name in ("config", "data", "runtime", "ipython"):
@@ -95,6 +103,50 @@ def start_lab(base: Path, root: Path, cwd: Path | None = None, env: dict | None 
         IPYTHONDIR=str(base / "ipython"),
         JUPYTER_PLATFORM_DIRS="1",
         PYDEVD_DISABLE_FILE_VALIDATION="1",
+    )
+    return full
+
+
+def wait_for_port(port: int, timeout: float = 60.0) -> bool:
+    """Wait until something listens on localhost ``port``; False after ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return True
+        time.sleep(0.3)
+    return False
+
+
+@contextlib.contextmanager
+def opened(browser, lab: dict, notebook: str, artifacts: Path, *setup: str, timeout: float = 120.0):
+    """A :class:`LabPage` with ``notebook`` (in the lab's root) open and run, then ``setup`` code run
+    in its kernel; closed (console log kept) when the block ends."""
+    page = LabPage(browser, lab["url"], notebook, artifacts, VIEWPORT)
+    try:
+        page.open_and_run(timeout=timeout)
+        for code in setup:
+            page.run(code)
+        yield page
+    finally:
+        page.close()
+
+
+def settle(page: LabPage) -> None:
+    """Wait until the editor has drawn its pending redraws and the browser has shown them."""
+    page.page.wait_for_timeout(150)
+    page.value("editor.wait(60)")
+    page.page.wait_for_timeout(400)  # the recolor message reaches the browser and is drawn
+
+
+def start_lab(base: Path, root: Path, cwd: Path | None = None, env: dict | None = None) -> tuple[subprocess.Popen, str]:
+    """Start JupyterLab on a free localhost port with every Jupyter folder isolated under ``base``.
+
+    Serves ``root``; returns the process and its URL once ``/api/status`` answers. Also used by
+    ``docs/editor_png.py`` for the README screenshot.
+    """
+    full = isolated_env(base, env)
+    full.update(
         JUPYTERLAB_SETTINGS_DIR=str(base / "config" / "lab-user-settings"),
         JUPYTERLAB_WORKSPACES_DIR=str(base / "config" / "lab-workspaces"),
     )

@@ -158,6 +158,13 @@ class LabPage:
         b.scroll_into_view_if_needed()
         b.click()
 
+    def center_of(self, selector: str, nth: int = 0) -> tuple[float, float]:
+        """Page coordinates of the middle of the ``nth`` element matching ``selector`` (scrolled into view)."""
+        el = self.page.locator(selector).nth(nth)
+        el.scroll_into_view_if_needed()
+        b = el.bounding_box()
+        return b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+
     def click(self, selector: str) -> None:
         """Click the first element matching ``selector``."""
         b = self.page.locator(selector).first

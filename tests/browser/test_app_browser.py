@@ -22,7 +22,7 @@ import pytest
 from falloff.engine import Mesh, Rig
 from falloff.engine.export import read_gltf_weights, read_npz
 
-from .conftest import _free_port, meshes_dir
+from .conftest import _free_port, isolated_env, meshes_dir
 from .labpage import changed_pixels, count_foreground, count_hue
 
 pytestmark = pytest.mark.browser
@@ -37,13 +37,7 @@ def app(tmp_path_factory):
     base = tmp_path_factory.mktemp("app")
     work = base / "work"
     work.mkdir()
-    env = dict(os.environ)
-    for name in ("config", "data", "runtime", "ipython"):
-        (base / name).mkdir()
-    env.update(
-        JUPYTER_CONFIG_DIR=str(base / "config"), JUPYTER_DATA_DIR=str(base / "data"),
-        JUPYTER_RUNTIME_DIR=str(base / "runtime"), IPYTHONDIR=str(base / "ipython"), JUPYTER_PLATFORM_DIRS="1",
-    )
+    env = isolated_env(base)
     port = _free_port()
     cmd = [sys.executable, "-m", "falloff.engine.cli", "app", "--no-browser", "--port", str(port)]
     proc = subprocess.Popen(cmd, cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

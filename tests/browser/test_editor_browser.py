@@ -13,7 +13,7 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import VIEWPORT, copy_mesh, write_notebook
+from .conftest import copy_mesh, opened, settle, write_notebook
 from .labpage import LabPage, changed_pixels, count_dark, count_foreground, count_hue
 
 pytestmark = pytest.mark.browser
@@ -26,13 +26,8 @@ FOCAL_HUE, FALLOFF_HUE = 6.0, 40.0  # widget.colors.FOCAL_RGB / FALLOFF_RGB
 def lab_page(lab, browser, artifacts):
     mesh = copy_mesh(lab, "homer.obj")
     write_notebook(lab["root"] / NOTEBOOK, mesh)
-    page = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
-    try:
-        page.open_and_run()
-        page.run(HELPERS)
+    with opened(browser, lab, NOTEBOOK, artifacts, HELPERS) as page:
         yield page
-    finally:
-        page.close()
 
 
 # Test-side helpers run in the kernel: where on the canvas a visible vertex is.
@@ -73,12 +68,6 @@ def events(page: LabPage) -> str:
         else:
             out.append([e, 1])
     return " ".join(f"{e}x{n}" if n > 1 else e for e, n in out)
-
-
-def settle(page: LabPage) -> None:
-    page.page.wait_for_timeout(150)
-    page.value("editor.wait(60)")
-    page.page.wait_for_timeout(400)  # the recolor message reaches the browser and is drawn
 
 
 def test_editor_shows_the_mesh(lab_page):
@@ -193,10 +182,7 @@ def test_drag_warp_curve_point(lab_page):
     before = p.snap("05-before-curve")
     dots = p.page.locator(".falloff-curve path.dot")
     assert dots.count() == 5
-    mid = dots.nth(2)
-    mid.scroll_into_view_if_needed()
-    box = mid.bounding_box()
-    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    x, y = p.center_of(".falloff-curve path.dot", 2)
     m = p.page.mouse
     m.move(x, y)
     m.down()

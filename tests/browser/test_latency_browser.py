@@ -17,9 +17,9 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import VIEWPORT, copy_mesh, write_notebook
-from .labpage import LabPage, changed_pixels, count_foreground
-from .test_editor_browser import HELPERS, settle, visible_points
+from .conftest import copy_mesh, opened, settle, write_cells, write_notebook
+from .labpage import changed_pixels, count_foreground
+from .test_editor_browser import HELPERS, visible_points
 
 pytestmark = pytest.mark.browser
 
@@ -73,11 +73,8 @@ def _frame_latency(rec: dict) -> dict | None:
 def test_brush_latency_on_ogre(lab, browser, artifacts):
     mesh = copy_mesh(lab, "ogre.obj")
     write_notebook(lab["root"] / NOTEBOOK, mesh)
-    p = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
-    try:
-        t0 = time.monotonic()
-        p.open_and_run(timeout=240)
-        p.run(HELPERS)
+    t0 = time.monotonic()
+    with opened(browser, lab, NOTEBOOK, artifacts, HELPERS, timeout=240) as p:
         settle(p)
         opened_s = time.monotonic() - t0
         img = p.snap("11-ogre-initial")
@@ -167,8 +164,6 @@ def test_brush_latency_on_ogre(lab, browser, artifacts):
         (artifacts / "latency-ogre.json").write_text(json.dumps(report, indent=2))
         print("\nbrush latency on ogre:", json.dumps(report, indent=2))
         p.snap_page("11-ogre-editor")
-    finally:
-        p.close()
 
 
 # Every action the issue times, from the input event to the next frame after the new colours (or
@@ -205,10 +200,7 @@ def _from(rec: dict, start: str) -> float | None:
 def test_editor_latency_on_ogre(lab, browser, artifacts):
     mesh = copy_mesh(lab, "ogre.obj")
     write_notebook(lab["root"] / "editor_ogre2.ipynb", mesh)
-    p = LabPage(browser, lab["url"], "editor_ogre2.ipynb", artifacts, VIEWPORT)
-    try:
-        p.open_and_run(timeout=240)
-        p.run(HELPERS)
+    with opened(browser, lab, "editor_ogre2.ipynb", artifacts, HELPERS, timeout=240) as p:
         settle(p)
         n = p.value("editor.mesh.n_vertices")
         drawn = p.value("len(editor.viewport.lod.vertices)")
@@ -249,12 +241,8 @@ def test_editor_latency_on_ogre(lab, browser, artifacts):
         p.click_button("falloff-display", "Weights")
         p.click_button("falloff-warp-preset", "Custom")
         settle(p)
-        dots = p.page.locator(".falloff-curve path.dot")
         for k in range(3):
-            d = dots.nth(2)
-            d.scroll_into_view_if_needed()
-            b = d.bounding_box()
-            x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+            x, y = p.center_of(".falloff-curve path.dot", 2)
             m = p.page.mouse
             m.move(x, y)
             settle(p)
@@ -280,29 +268,18 @@ def test_editor_latency_on_ogre(lab, browser, artifacts):
         print("\neditor latency on ogre:", json.dumps(report, indent=2))
         assert any(v is not None for v in out["dab"]), "no dab ever reached the canvas"
         assert any(v is not None for v in out["undo"]), "no undo ever reached the canvas"
-    finally:
-        p.close()
 
 
 def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
     """A dab on the 655,362-vertex icosphere, press -> frame, timed in the page (reported, not asserted)."""
-    import nbformat
-
-    nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nb.cells = [
-        nbformat.v4.new_code_cell(
-            "import trimesh\nfrom falloff.engine import Mesh, Rig\nfrom falloff.widget import WeightEditor\n"
-            "mesh = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=8))\n"
-            "editor = WeightEditor(Rig(mesh), width=640, height=480)\neditor"
-        )
-    ]
-    nbformat.write(nb, str(lab["root"] / "sphere655k.ipynb"))
-    p = LabPage(browser, lab["url"], "sphere655k.ipynb", artifacts, VIEWPORT)
-    try:
-        t0 = time.monotonic()
-        p.open_and_run(timeout=400)
-        p.run(HELPERS)
+    write_cells(
+        lab["root"] / "sphere655k.ipynb",
+        "import trimesh\nfrom falloff.engine import Mesh, Rig\nfrom falloff.widget import WeightEditor\n"
+        "mesh = Mesh.from_trimesh(trimesh.creation.icosphere(subdivisions=8))\n"
+        "editor = WeightEditor(Rig(mesh), width=640, height=480)\neditor",
+    )
+    t0 = time.monotonic()
+    with opened(browser, lab, "sphere655k.ipynb", artifacts, HELPERS, timeout=400) as p:
         settle(p)
         opened_s = time.monotonic() - t0
         n = p.value("editor.mesh.n_vertices")
@@ -341,5 +318,3 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         (artifacts / "latency-sphere655k.json").write_text(json.dumps(report, indent=2))
         print("\ndab latency on the 655k sphere:", json.dumps(report, indent=2))
         assert p.value("len(editor.rig[0].focal)") > 0
-    finally:
-        p.close()

@@ -8,11 +8,10 @@ canvas (screenshots in test-artifacts/).
 
 from __future__ import annotations
 
-import nbformat
 import numpy as np
 import pytest
 
-from .conftest import VIEWPORT
+from .conftest import opened, settle, write_cells
 from .labpage import LabPage, changed_pixels, count_dark, count_foreground, count_hue
 
 pytestmark = pytest.mark.browser
@@ -45,23 +44,9 @@ def _cv_px(cvs, where="greville"):
 
 @pytest.fixture(scope="module")
 def lab_page(lab, browser, artifacts):
-    nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nb.cells = [nbformat.v4.new_markdown_cell("# Weight editor on a NURBS patch"), nbformat.v4.new_code_cell(SETUP)]
-    nbformat.write(nb, str(lab["root"] / NOTEBOOK))
-    page = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
-    try:
-        page.open_and_run()
-        page.run(HELPERS)
+    write_cells(lab["root"] / NOTEBOOK, SETUP, markdown="# Weight editor on a NURBS patch")
+    with opened(browser, lab, NOTEBOOK, artifacts, HELPERS) as page:
         yield page
-    finally:
-        page.close()
-
-
-def settle(page: LabPage) -> None:
-    page.page.wait_for_timeout(150)
-    page.value("editor.wait(60)")
-    page.page.wait_for_timeout(400)
 
 
 def px(page: LabPage, cvs, where="greville") -> np.ndarray:

@@ -11,9 +11,9 @@ import time
 import numpy as np
 import pytest
 
-from .conftest import VIEWPORT, copy_mesh, write_notebook
+from .conftest import VIEWPORT, copy_mesh, opened, settle, write_notebook
 from .labpage import LabPage, changed_pixels, count_foreground, count_hue
-from .test_editor_browser import HELPERS, settle, visible_points
+from .test_editor_browser import HELPERS, visible_points
 
 pytestmark = pytest.mark.browser
 
@@ -45,14 +45,8 @@ NECK = _np.flatnonzero((_v[:, 1] <= _top - 0.17) & (_v[:, 1] > _top - 0.27))
 def page(lab, browser, artifacts):
     mesh = copy_mesh(lab, "homer.obj")
     write_notebook(lab["root"] / NOTEBOOK, mesh, width=560, height=460)
-    p = LabPage(browser, lab["url"], NOTEBOOK, artifacts, VIEWPORT)
-    try:
-        p.open_and_run()
-        p.run(HELPERS)
-        p.run(SHOWN)
+    with opened(browser, lab, NOTEBOOK, artifacts, HELPERS, SHOWN) as p:
         yield p
-    finally:
-        p.close()
 
 
 def box_of(p: LabPage, selector: str) -> dict:
@@ -347,10 +341,7 @@ def test_warp_handles_monotone_custom_and_readout_refresh(page):
     before = p.snap("25-before-curve")
     dots = p.page.locator(".falloff-curve path.dot")
     assert dots.count() == 5
-    d = dots.nth(3)  # the cubic's point at raw 0.75, dragged far down
-    d.scroll_into_view_if_needed()
-    b = d.bounding_box()
-    x, y = b["x"] + b["width"] / 2, b["y"] + b["height"] / 2
+    x, y = p.center_of(".falloff-curve path.dot", 3)  # the cubic's point at raw 0.75, dragged far down
     m = p.page.mouse
     m.move(x, y)
     m.down()

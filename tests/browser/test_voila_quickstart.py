@@ -8,7 +8,6 @@ server), and the page must show the editor, the embedded screenshot and no widge
 from __future__ import annotations
 
 import io
-import os
 import shutil
 import subprocess
 import sys
@@ -19,7 +18,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from .conftest import ROOT, _free_port, copy_mesh
+from .conftest import ROOT, _free_port, copy_mesh, isolated_env, wait_for_port, write_cells
 
 pytestmark = pytest.mark.browser
 
@@ -33,25 +32,12 @@ def voila(tmp_path_factory):
     root.mkdir()
     shutil.copy(ROOT / "notebooks" / "01-quickstart.ipynb", root)
     write_notebook(root / "editor_from_path.ipynb", copy_mesh({"root": root}, "homer.obj"))
-    env = dict(os.environ)
-    for name in ("config", "data", "runtime", "ipython"):
-        (base / name).mkdir()
-    env.update(
-        JUPYTER_CONFIG_DIR=str(base / "config"), JUPYTER_DATA_DIR=str(base / "data"),
-        JUPYTER_RUNTIME_DIR=str(base / "runtime"), IPYTHONDIR=str(base / "ipython"), JUPYTER_PLATFORM_DIRS="1",
-    )
+    env = isolated_env(base)
     port = _free_port()
     cmd = [sys.executable, "-m", "voila", "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1"]
     with open(base / "voila.log", "w") as log:
         proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
-    deadline = time.monotonic() + 60
-    import socket
-
-    while time.monotonic() < deadline:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                break
-        time.sleep(0.3)
+    wait_for_port(port, 60)
     yield {"url": f"http://127.0.0.1:{port}/voila/render/", "log": base / "voila.log"}
     proc.terminate()
     try:
@@ -89,12 +75,7 @@ def test_quickstart_renders_in_voila(voila, browser, artifacts):
 
 def write_notebook(path: Path, mesh: Path) -> None:
     """A notebook that hands the editor a file path (it shows a progress bar while reading it)."""
-    import nbformat
-
-    nb = nbformat.v4.new_notebook()
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    nb.cells = [nbformat.v4.new_code_cell(f"from falloff.widget import WeightEditor\nWeightEditor({mesh.name!r})")]
-    nbformat.write(nb, str(path))
+    write_cells(path, f"from falloff.widget import WeightEditor\nWeightEditor({mesh.name!r})")
 
 
 def test_editor_from_a_path_shows_no_widget_error(voila, browser):
