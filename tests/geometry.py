@@ -15,6 +15,17 @@ from scipy.spatial import ConvexHull, Delaunay
 #: The repository's own copies of the real test meshes (credits in data/meshes/README.md).
 MESHES = Path(__file__).resolve().parents[1] / "data" / "meshes"
 
+#: A straight 3-point polyline along x (a wire control's rest curve) and a unit square of two
+#: triangles in z = 0 (a surface control's rest patch).
+LINE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]])
+QUAD_V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=float)
+QUAD_F = np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def cloud(n: int = 200, seed: int = 7, half: float = 2.0) -> np.ndarray:
+    """(n, 3) float64 points uniform in the cube [-half, half]^3 (where controls are tried)."""
+    return np.random.default_rng(seed).uniform(-half, half, size=(n, 3))
+
 
 def grid(nx: int, ny: int, width: float = 1.0, height: float = 1.0):
     """A flat (nx x ny)-vertex grid in the z = 0 plane, split into triangles along one diagonal.

@@ -11,9 +11,9 @@ import json
 
 import numpy as np
 from falloff.engine import Deformer, Mesh, Rig, Warp
-from falloff.engine.controls import CurveControl, LatticeControl, MatrixControl, SurfaceControl
+from falloff.engine.controls import Control, CurveControl, LatticeControl, MatrixControl, SurfaceControl
 
-from .geometry import grid
+from .geometry import LINE, QUAD_F, QUAD_V, grid
 
 
 def every_field_rig(version: int = 1) -> Rig:
@@ -105,3 +105,15 @@ def sheet_rig() -> Rig:
         position=(1.0, 0.5, 0.0),
     )
     return Rig(mesh, [left, right, mid], blend="anchor")
+
+
+def every_control() -> list[Control]:
+    """One control of each kind, each moved off its rest pose: matrix, lattice, curve, surface."""
+    deformed = LINE.copy()
+    deformed[2] += 1.0
+    return [
+        MatrixControl(pivot=(1, 2, 3)).rotate(12.5, (0, 1, 0)).translate((0.1, 0, 0)),
+        LatticeControl((0, 0, 0), (1, 2, 3), (3, 2, 4)).move_point((1, 1, 2), (0.1, 0.2, 0.3)),
+        CurveControl(LINE, deformed),
+        SurfaceControl(QUAD_V, QUAD_F, QUAD_V + [0, 0, 0.5]),
+    ]

@@ -9,12 +9,13 @@ from __future__ import annotations
 import glob
 import os
 import stat
-import threading
 import tomllib
 from pathlib import Path
 
 from falloff.engine import ProjectFileError
 from falloff.engine import _files as F
+
+from .processes import deadline
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -147,22 +148,11 @@ def test_remove_sidecars_deletes_only_the_named_suffixes(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.falloff", "p.falloff-other"]
 
 
-def test_open_regular_never_blocks_on_a_fifo(tmp_path):
+def test_open_regular_never_blocks_on_a_fifo(tmp_path, raises):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
-    outcome: list[BaseException] = []
-
-    def read() -> None:
-        try:
-            F.check_regular(fifo, "weights file", ProjectFileError)
-        except ProjectFileError as exc:
-            outcome.append(exc)
-
-    t = threading.Thread(target=read, daemon=True)
-    t.start()
-    t.join(10.0)  # a blocking open of a FIFO with no writer would never return
-    assert not t.is_alive() and len(outcome) == 1
-    assert "FIFO" in str(outcome[0]) and "regular file" in str(outcome[0])
+    with deadline(), raises(ProjectFileError, "FIFO", "regular file"):  # a blocking open would hang
+        F.check_regular(fifo, "weights file", ProjectFileError)
 
 
 def test_open_regular_names_what_is_wrong(tmp_path, raises):
