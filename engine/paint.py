@@ -34,8 +34,8 @@ if TYPE_CHECKING:
 
 #: Where a selection goes: into the focal region, the falloff region, or out of both.
 TARGETS = ("focal", "falloff", "erase")
-#: Whether a selection is added to the target or subtracted from it.
-MODES = ("add", "subtract")
+#: The region op: whether a selection is added to the target or subtracted from it (the editor's ``op``).
+OPS = ("add", "subtract")
 #: The weight brushes ("regions" paints the regions themselves).
 WEIGHT_BRUSHES = ("value", "add", "smooth")
 BRUSHES = ("regions", *WEIGHT_BRUSHES)
@@ -64,7 +64,7 @@ def region_mask(rig: Any, key: Any, target: str) -> np.ndarray:
 
 
 def apply_selection(
-    rig: Any, key: Any, selection: Any, target: str = "focal", mode: str = "add", mirror: Mirror | None = None
+    rig: Any, key: Any, selection: Any, target: str = "focal", op: str = "add", mirror: Mirror | None = None
 ) -> int:
     """Apply a tool's selection ((n,) bool) to a deformer's regions.
 
@@ -72,24 +72,24 @@ def apply_selection(
     - add to falloff: they join the falloff region; focal vertices stay focal (focal wins an
       overlap), so a wide falloff stroke around a focal spot never eats the spot;
     - subtract from focal / falloff: they leave that region (the other one is kept);
-    - erase (either mode): they leave both regions and become unaffected.
+    - erase (either op): they leave both regions and become unaffected.
 
     With ``mirror`` the selection's mirror image is applied too. Returns the number of vertices
     selected (nothing changes, and no undo step is made, for an empty selection).
     """
     if target not in TARGETS:
-        raise ValueError(f"target must be one of {TARGETS}, got {target!r}")
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        raise RegionError(f"target must be one of {', '.join(map(repr, TARGETS))}, got {target!r}")
+    if op not in OPS:
+        raise RegionError(f"op must be one of {', '.join(map(repr, OPS))}, got {op!r}")
     sel = _sym(np.asarray(selection, dtype=bool), mirror)
     idx = np.flatnonzero(sel)
     if idx.size == 0:
         return 0
     if target == "erase":
         rig.paint_region(key, idx, "unaffected")
-    elif mode == "add" and target == "focal":
+    elif op == "add" and target == "focal":
         rig.paint_region(key, idx, "focal")
-    elif mode == "add":
+    elif op == "add":
         rig.set_regions(key, falloff=np.union1d(rig[key].falloff, idx))
     else:
         current = getattr(rig[key], target)

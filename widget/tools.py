@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from falloff.engine.paint import (
-    MODES,
+    OPS,
     TARGETS,
     apply_selection,
     clear,
@@ -16,7 +16,7 @@ from falloff.engine.paint import (
 )
 
 __all__ = [
-    "MODES",
+    "OPS",
     "TARGETS",
     "apply_selection",
     "clear",
