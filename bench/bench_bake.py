@@ -104,8 +104,8 @@ def section_throughput(smoke: bool, tmp: Path, client, start: float) -> str:
     for b, (what, meshes, n) in enumerate(batches):
         paths = library(tmp / f"lib{b}", meshes, n)
         ways = (
-            ("serial (this process)", {"mode": "serial"}),
-            ("local processes (2 workers, pool start included)", {"mode": "processes", "workers": 2}),
+            ("serial (this process)", {"runner": "serial"}),
+            ("local processes (2 workers, pool start included)", {"runner": "processes", "workers": 2}),
             ("Dask LocalCluster (2 worker processes, started)", {"scheduler": client}),
         )
         times: dict[str, list[float]] = {label: [] for label, _ in ways}
@@ -156,7 +156,7 @@ def section_scale(smoke: bool, tmp: Path, client) -> str:
         target.parent.mkdir()
         trimesh.Trimesh(dense.vertices, dense.faces, process=False).export(target)
         t = time.perf_counter()
-        (res,) = bake([project], tmp / f"out{n * m}", FORMATS, target_mesh=target, mode="serial", force=True)
+        (res,) = bake([project], tmp / f"out{n * m}", FORMATS, target_mesh=target, runner="serial", force=True)
         total = time.perf_counter() - t
         assert res.status == "baked", res.error
         st = res.stages

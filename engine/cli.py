@@ -154,10 +154,10 @@ def _bake(args: argparse.Namespace) -> int:
             print(f"falloff bake: DASK_SCHEDULER_ADDRESS: {exc}", file=sys.stderr)
             return 2
     if scheduler:
-        mode = "dask"
+        runner = "dask"
     else:  # one project, or one worker asked for: no pool to start
         one = args.workers == 1 or len(expand_projects(args.projects)[0]) <= 1
-        mode = "serial" if one else "processes"
+        runner = "serial" if one else "processes"
     try:
         results = bake(
             args.projects,
@@ -165,7 +165,7 @@ def _bake(args: argparse.Namespace) -> int:
             args.format,
             target_mesh=args.target_mesh,
             force=args.force,
-            mode=mode,
+            runner=runner,
             workers=args.workers,
             scheduler=scheduler,
             split_vertices=args.split_vertices,

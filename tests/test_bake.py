@@ -111,7 +111,7 @@ def expected(projects) -> dict[str, tuple[np.ndarray, list[str]]]:
 def serial(projects, tmp_path_factory) -> Path:
     """The reference serial bake (npz + glTF) every other way of running is compared with."""
     out = tmp_path_factory.mktemp("serial")
-    res = bake([str(p) for p in projects.values()], out, "gltf,npz", mode="serial")
+    res = bake([str(p) for p in projects.values()], out, "gltf,npz", runner="serial")
     assert [r.status for r in res] == ["baked"] * len(projects)
     return out
 
@@ -138,7 +138,7 @@ def _no_temp_files(out: Path) -> None:
 
 
 def test_every_format_holds_the_recomputed_weights(projects, expected, tmp_path):
-    res = bake([str(projects["alpha"]), str(projects["charlie"])], tmp_path, "gltf,npz,maya,json,usd", mode="serial")
+    res = bake([str(projects["alpha"]), str(projects["charlie"])], tmp_path, "gltf,npz,maya,json,usd", runner="serial")
     assert [r.status for r in res] == ["baked", "baked"]
     assert set(res[0].stages) == {"open", "weights", "gltf", "npz", "maya", "json", "usd", "manifest"}
     assert sum(res[0].stages.values()) <= res[0].seconds
@@ -185,7 +185,7 @@ def test_weights_are_recomputed_not_copied_from_the_project(projects, expected, 
         con.execute("UPDATE deformers SET weights = ? WHERE ord = ?", (np.full(nw, 0.25).tobytes(), o))
     con.commit()
     con.close()
-    (r,) = bake([p], tmp_path / "out", "npz", mode="serial")
+    (r,) = bake([p], tmp_path / "out", "npz", runner="serial")
     assert r.status == "baked"
     w, _ = export.read_npz(tmp_path / "out" / "charlie.npz")
     np.testing.assert_allclose(w, expected["charlie"][0], atol=1e-12)
@@ -215,26 +215,26 @@ def test_resume_after_an_interrupt_redoes_nothing_done(projects, tmp_path):
     out = tmp_path / "out"
     pats = [str(tmp_path / "in" / "*.falloff")]
     with pytest.raises(KeyboardInterrupt):
-        bake(pats, out, "npz,maya", mode="serial", on_start=functools.partial(bake_hooks.interrupt_at, "charlie"))
+        bake(pats, out, "npz,maya", runner="serial", on_start=functools.partial(bake_hooks.interrupt_at, "charlie"))
     done = {n: {f: (out / f"{n}.{f}").stat().st_mtime_ns for f in ("npz", "xml")} for n in ("alpha", "bravo")}
     assert not list(out.glob("charlie.*")) and not list(out.glob("delta.*"))
-    res = bake(pats, out, "npz,maya", mode="serial")
+    res = bake(pats, out, "npz,maya", runner="serial")
     assert [r.status for r in res] == ["skipped", "skipped", "baked", "baked"]
     for n, files in done.items():
         for f, mtime in files.items():
             assert (out / f"{n}.{f}").stat().st_mtime_ns == mtime
-    assert [r.status for r in bake(pats, out, "npz,maya", mode="serial")] == ["skipped"] * 4
+    assert [r.status for r in bake(pats, out, "npz,maya", runner="serial")] == ["skipped"] * 4
     # A changed project, a deleted output and another format set are redone; nothing else.
     rig = Rig.open(ps["bravo"])
     rig.set_limits("nose", 0.8, 0.0)
     rig.save(ps["bravo"])
     (out / "delta.xml").unlink()
-    res = bake(pats, out, "npz,maya", mode="serial")
+    res = bake(pats, out, "npz,maya", runner="serial")
     assert [r.status for r in res] == ["skipped", "baked", "skipped", "baked"]
     assert export.read_npz(out / "bravo.npz")[0].max() == pytest.approx(0.8)
-    res = bake(pats, out, "npz", mode="serial")
+    res = bake(pats, out, "npz", runner="serial")
     assert [r.status for r in res] == ["baked"] * 4
-    assert [r.status for r in bake(pats, out, "npz", mode="serial", force=True)] == ["baked"] * 4
+    assert [r.status for r in bake(pats, out, "npz", runner="serial", force=True)] == ["baked"] * 4
 
 
 def test_temp_files_of_a_killed_bake_are_cleared(projects, tmp_path):
@@ -245,7 +245,7 @@ def test_temp_files_of_a_killed_bake_are_cleared(projects, tmp_path):
         p.write_bytes(b"partial")
     os.utime(old, (0, 0))
     os.utime(other, (0, 0))
-    (r,) = bake([projects["delta"]], tmp_path, "npz", mode="serial")
+    (r,) = bake([projects["delta"]], tmp_path, "npz", runner="serial")
     assert r.status == "baked"
     assert not old.exists() and fresh.exists() and other.exists()
 
@@ -283,10 +283,10 @@ def test_an_item_that_crashes_its_worker_fails_alone(projects, serial, tmp_path)
     assert not list(tmp_path.glob("bravo.*"))
 
 
-@pytest.mark.parametrize("mode", ["serial", "processes"])
-def test_an_error_anywhere_in_an_item_fails_only_that_item(projects, serial, tmp_path, mode):
+@pytest.mark.parametrize("runner", ["serial", "processes"])
+def test_an_error_anywhere_in_an_item_fails_only_that_item(projects, serial, tmp_path, runner):
     hook = functools.partial(bake_hooks.fail_at, "charlie")
-    res = bake([str(p) for p in projects.values()], tmp_path, "gltf,npz", mode=mode, workers=2, on_start=hook)
+    res = bake([str(p) for p in projects.values()], tmp_path, "gltf,npz", runner=runner, workers=2, on_start=hook)
     assert [r.status for r in res] == ["baked", "baked", "failed", "baked"]
     assert res[2].error == "RuntimeError: injected failure in charlie"
     _same_as_serial(tmp_path, serial, names=("alpha", "bravo", "delta"))
@@ -391,7 +391,7 @@ def test_usd_output_is_a_valid_skinned_stage(projects, tmp_path):
     import pxr  # noqa: F401
     from pxr import Usd, UsdGeom, UsdSkel
 
-    (r,) = bake([projects["charlie"]], tmp_path, "usd", mode="serial")
+    (r,) = bake([projects["charlie"]], tmp_path, "usd", runner="serial")
     stage = Usd.Stage.Open(r.outputs[0])
     root = UsdSkel.Root(stage.GetPrimAtPath("/Rig"))
     cache = UsdSkel.Cache()

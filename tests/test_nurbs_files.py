@@ -151,7 +151,7 @@ def test_bake_accepts_parametric_projects(tmp_path):
     rig.save(tmp_path / "hood.falloff")
     _curve_rig().save(tmp_path / "rail.falloff")
     out = tmp_path / "out"
-    res = bake([str(tmp_path / "*.falloff")], out, "gltf,npz,maya,json,usd", mode="serial")
+    res = bake([str(tmp_path / "*.falloff")], out, "gltf,npz,maya,json,usd", runner="serial")
     assert [r.status for r in res] == ["baked", "baked"], [r.error for r in res]
     w, names = read_npz(out / "hood.npz", n_vertices=rig.model.n_points)
     np.testing.assert_allclose(w, rig.weights(), atol=1e-12)
@@ -160,7 +160,7 @@ def test_bake_accepts_parametric_projects(tmp_path):
     meshes = [UsdGeom.Mesh(p) for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)]
     assert len(meshes) == 1 and len(meshes[0].GetPointsAttr().Get()) == rig.model.tessellation(8).mesh.n_vertices
     assert [r.status for r in bake([str(tmp_path / "*.falloff")], out, "gltf,npz,maya,json,usd",
-                                   mode="serial")] == ["skipped", "skipped"]
+                                   runner="serial")] == ["skipped", "skipped"]
     # a change of the model itself (a rational weight) is a new bake
     srf = rig.model
     w2 = np.array(srf.weights)
@@ -168,10 +168,10 @@ def test_bake_accepts_parametric_projects(tmp_path):
     moved = Rig(NurbsSurface(srf.control_points, srf.degree, srf.knots, w2, name=srf.name),
                 [d.copy() for d in rig.deformers])
     moved.save(tmp_path / "hood.falloff", overwrite=True)
-    assert [r.status for r in bake([str(tmp_path / "hood.falloff")], out, "npz", mode="serial")] == ["baked"]
+    assert [r.status for r in bake([str(tmp_path / "hood.falloff")], out, "npz", runner="serial")] == ["baked"]
     target = tmp_path / "dense.obj"
     target.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
-    (r,) = bake([str(tmp_path / "rail.falloff")], out, "npz", mode="serial", target_mesh=str(target), force=True)
+    (r,) = bake([str(tmp_path / "rail.falloff")], out, "npz", runner="serial", target_mesh=str(target), force=True)
     assert r.status == "failed" and "target mesh applies to mesh projects" in r.error
     assert isinstance(Rig.open(tmp_path / "rail.falloff").model, SplineCurve)
 

@@ -144,7 +144,7 @@ def test_bake_onto_a_target_mesh(proxy, dense, tmp_path):
     trimesh.Trimesh(dm.vertices, dm.faces, process=False).export(target)
     pats = [str(tmp_path / "*.falloff")]
     tm = str(tmp_path / "dense" / "{stem}.ply")
-    (r,) = bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")
+    (r,) = bake(pats, tmp_path / "out", "npz", target_mesh=tm, runner="serial")
     assert r.status == "baked" and r.n_vertices == dm.n_vertices, r.error
     w, _ = export.read_npz(tmp_path / "out" / "sheet.npz", n_vertices=dm.n_vertices)
     x = Mesh.load(target).vertices[:, 0]
@@ -157,11 +157,11 @@ def test_bake_onto_a_target_mesh(proxy, dense, tmp_path):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(transfer_module, "transfer_rig", no_transfer)
-        (r,) = bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")
+        (r,) = bake(pats, tmp_path / "out", "npz", target_mesh=tm, runner="serial")
     assert r.status == "skipped" and r.n_vertices == dm.n_vertices
     # Another target mesh (the same grid, moved a little) is another bake.
     trimesh.Trimesh(dm.vertices + [0, 0, 0.01], dm.faces, process=False).export(target)
-    assert bake(pats, tmp_path / "out", "npz", target_mesh=tm, mode="serial")[0].status == "baked"
+    assert bake(pats, tmp_path / "out", "npz", target_mesh=tm, runner="serial")[0].status == "baked"
     # A missing target mesh fails that item with a clear error.
-    (r,) = bake(pats, tmp_path / "out2", "npz", target_mesh=tmp_path / "nope.obj", mode="serial")
+    (r,) = bake(pats, tmp_path / "out2", "npz", target_mesh=tmp_path / "nope.obj", runner="serial")
     assert r.status == "failed" and "nope.obj" in r.error

@@ -23,7 +23,7 @@ Failures
     An item that fails (unreadable project, broken mesh, an export refusing the data) is
     reported with its error and the batch goes on; :func:`bake` returns every item's result.
 Where it runs
-    ``mode="serial"`` in this process; ``"processes"`` (the default) in local worker processes
+    ``runner="serial"`` in this process; ``"processes"`` (the default) in local worker processes
     (``concurrent.futures.ProcessPoolExecutor``, nothing to start); ``"dask"`` on a Dask
     distributed scheduler (``scheduler="tcp://host:8786"``, or a ``distributed.Client``). Dask
     gets one task per project, holding paths and plain data only, and reschedules the tasks of
@@ -34,7 +34,7 @@ Where it runs
     shared volume) as the machine that starts the bake. A task whose workers keep dying (an item
     that crashes its process) ends as ``KilledWorker`` after Dask's ``allowed-failures`` and
     fails alone; a scheduler with ``distributed.scheduler.worker-saturation: 1.0`` keeps tasks
-    queued on that worker from sharing the blame. Dask is imported only in that mode.
+    queued on that worker from sharing the blame. Dask is imported only by that runner.
 
 >>> from falloff.engine.bake import bake
 >>> results = bake(["assets/*.falloff"], "baked/", formats=("gltf", "npz", "maya"))
@@ -62,7 +62,7 @@ from .batch import (
 from .item import bake_item, deformer_groups, finish_split, weigh_deformers
 from .manifest import content_key
 from .report import BakeResult, Progress, summary_table
-from .runners import MODES, choose_mode, run
+from .runners import RUNNERS, choose_runner, run
 from .scheduler import CONNECT_TIMEOUT, check_scheduler_address, probe_scheduler
 
 __all__ = [
@@ -70,7 +70,7 @@ __all__ = [
     "EXTENSIONS",
     "FORMATS",
     "MANIFESTS",
-    "MODES",
+    "RUNNERS",
     "CONNECT_TIMEOUT",
     "DEFAULT_SPLIT_VERTICES",
     "BakeItem",
@@ -98,7 +98,7 @@ def bake(
     *,
     target_mesh: str | os.PathLike[str] | None = None,
     force: bool = False,
-    mode: str | None = None,
+    runner: str | None = None,
     workers: int | None = None,
     scheduler: Any = None,
     split_vertices: int | None = DEFAULT_SPLIT_VERTICES,
@@ -120,7 +120,7 @@ def bake(
         Dense mesh the regions are transferred to (may contain ``{stem}``; see :func:`plan`).
     force : bool
         Bake every item even if its outputs are current.
-    mode : {"serial", "processes", "dask"}, optional
+    runner : {"serial", "processes", "dask"}, optional
         Default: ``"dask"`` when a scheduler is given (or ``DASK_SCHEDULER_ADDRESS`` is set),
         else ``"processes"`` (``"serial"`` for a single item or ``workers=1``).
     workers : int, optional
@@ -132,7 +132,7 @@ def bake(
     progress : bool or Progress
         Show a progress bar on stderr.
     on_start : callable, optional
-        See :func:`bake_item`; must be picklable for the parallel modes.
+        See :func:`bake_item`; must be picklable for the parallel runners.
     connect_timeout : float
         Seconds a Dask scheduler has to answer (:func:`probe_scheduler`) before the bake fails.
 
@@ -143,7 +143,7 @@ def bake(
     paths, unmatched = expand_projects(projects)
     items = plan(paths, out_dir, formats, target_mesh=target_mesh, force=force)
     os.makedirs(items[0].out_dir if items else os.fspath(out_dir), exist_ok=True)
-    mode, scheduler = choose_mode(mode, scheduler, len(items), workers)
+    runner, scheduler = choose_runner(runner, scheduler, len(items), workers)
     total = len(items) + len(unmatched)
     bar = progress if isinstance(progress, Progress) else Progress(total, enabled=bool(progress))
     bar.total = total
@@ -168,7 +168,7 @@ def bake(
         for i, why in clobbers.items():
             record(i, BakeResult(items[i].project, items[i].name, "failed", error=f"FalloffError: {why}"))
         if todo:
-            run(mode, todo, record_todo, workers=workers, scheduler=scheduler, split_vertices=split_vertices,
+            run(runner, todo, record_todo, workers=workers, scheduler=scheduler, split_vertices=split_vertices,
                 on_start=on_start, connect_timeout=connect_timeout)
     finally:
         bar.close()

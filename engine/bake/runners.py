@@ -1,5 +1,5 @@
-"""Where a bake runs: the one choice of mode, then serially here, in local worker processes, or on a
-Dask distributed scheduler (imported only in that mode)."""
+"""Where a bake runs: the one choice of runner, then serially here, in local worker processes, or on a
+Dask distributed scheduler (imported only by that runner)."""
 
 from __future__ import annotations
 
@@ -20,15 +20,15 @@ from .item import bake_item, deformer_groups, finish_split, weigh_deformers
 from .report import BakeResult, failed_result
 from .scheduler import CONNECT_TIMEOUT, check_scheduler_address, probe_scheduler
 
-MODES = ("serial", "processes", "dask")
+RUNNERS = ("serial", "processes", "dask")
 
 
-def choose_mode(mode: str | None, scheduler: Any, n_items: int, workers: int | None) -> tuple[str, Any]:
+def choose_runner(runner: str | None, scheduler: Any, n_items: int, workers: int | None) -> tuple[str, Any]:
     """The one choice of where a bake runs, made before anything is baked.
 
     Parameters
     ----------
-    mode : {"serial", "processes", "dask"} or None
+    runner : {"serial", "processes", "dask"} or None
         None: ``"dask"`` when a scheduler is given or ``DASK_SCHEDULER_ADDRESS`` is set, else
         ``"serial"`` for one item or ``workers=1``, else ``"processes"``.
     scheduler : str, distributed.Client or None
@@ -37,35 +37,35 @@ def choose_mode(mode: str | None, scheduler: Any, n_items: int, workers: int | N
 
     Returns
     -------
-    mode : str
+    runner : str
     scheduler : str, distributed.Client or None
         The checked address (:func:`check_scheduler_address`) or the client, for ``"dask"``.
 
     Raises
     ------
     FalloffError
-        An unknown mode, ``"dask"`` without a scheduler, or a malformed address (a usage error).
+        An unknown runner, ``"dask"`` without a scheduler, or a malformed address (a usage error).
     """
-    if scheduler is None and mode in (None, "dask"):
+    if scheduler is None and runner in (None, "dask"):
         scheduler = os.environ.get("DASK_SCHEDULER_ADDRESS") or None
-    if mode is None:
+    if runner is None:
         if scheduler is not None:
-            mode = "dask"
+            runner = "dask"
         elif n_items <= 1 or workers == 1:
-            mode = "serial"
+            runner = "serial"
         else:
-            mode = "processes"
-    if mode not in MODES:
-        raise FalloffError(f"unknown bake mode {mode!r}; use 'serial', 'processes' or 'dask'")
-    if mode == "dask" and scheduler is None:
-        raise FalloffError("mode='dask' needs a scheduler address (or set DASK_SCHEDULER_ADDRESS)")
-    if mode == "dask" and not hasattr(scheduler, "submit"):
+            runner = "processes"
+    if runner not in RUNNERS:
+        raise FalloffError(f"unknown bake runner {runner!r}; use 'serial', 'processes' or 'dask'")
+    if runner == "dask" and scheduler is None:
+        raise FalloffError("runner='dask' needs a scheduler address (or set DASK_SCHEDULER_ADDRESS)")
+    if runner == "dask" and not hasattr(scheduler, "submit"):
         scheduler = check_scheduler_address(scheduler)  # a usage error, before anything is baked
-    return mode, scheduler
+    return runner, scheduler
 
 
 def run(
-    mode: str,
+    runner: str,
     items: list[BakeItem],
     record: Callable[[int, BakeResult], None],
     *,
@@ -75,11 +75,11 @@ def run(
     on_start: Callable[[str], Any] | None = None,
     connect_timeout: float = CONNECT_TIMEOUT,
 ) -> None:
-    """Bake ``items`` in ``mode`` (from :func:`choose_mode`), calling ``record(i, result)`` as each ends."""
-    if mode == "serial":
+    """Bake ``items`` with ``runner`` (from :func:`choose_runner`), calling ``record(i, result)`` as each ends."""
+    if runner == "serial":
         for i, it in enumerate(items):
             record(i, BakeResult.from_dict(bake_item(it, on_start)))
-    elif mode == "processes":
+    elif runner == "processes":
         run_processes(items, workers, on_start, record)
     else:
         run_dask(items, scheduler, split_vertices, on_start, record, connect_timeout)

@@ -82,11 +82,11 @@ def test_bake_outputs_never_collide(tmp_path):
         rig.blend = "none"  # exported as computed, so each file's limit shows
         rig.set_limits("a", 0.5 if stem == "a" else 0.9, 0.0)
         rig.save(tmp_path / f"{stem}.falloff")
-    res = bake([tmp_path / "a.bake.falloff", tmp_path / "a.falloff"], tmp_path / "o", "json,npz", mode="serial")
+    res = bake([tmp_path / "a.bake.falloff", tmp_path / "a.falloff"], tmp_path / "o", "json,npz", runner="serial")
     assert [r.status for r in res] == ["baked", "baked"]
     (w1, n1), (w2, n2) = (export.read_json(tmp_path / "o" / f"{s}.json") for s in ("a.bake", "a"))
     assert w1[:, 0].max() == 0.9 and w2[:, 0].max() == 0.5  # each item kept its own weights
-    again = bake([tmp_path / "a.bake.falloff", tmp_path / "a.falloff"], tmp_path / "o", "json,npz", mode="serial")
+    again = bake([tmp_path / "a.bake.falloff", tmp_path / "a.falloff"], tmp_path / "o", "json,npz", runner="serial")
     assert [r.status for r in again] == ["skipped", "skipped"]
 
 
@@ -105,7 +105,7 @@ def test_a_literal_path_with_glob_characters_bakes(tmp_path, capsys):
     """Item 19: ``shot[v2].falloff`` could not be baked: there was no way to pass it literally."""
     for name in ("shot[v2].falloff", "take*.falloff", "what?.falloff"):
         C.base_rig().save(tmp_path / name)
-    res = bake([tmp_path / "shot[v2].falloff"], tmp_path / "o", "npz", mode="serial")
+    res = bake([tmp_path / "shot[v2].falloff"], tmp_path / "o", "npz", runner="serial")
     assert [(r.status, r.name) for r in res] == [("baked", "shot[v2]")]
     rc = main(["bake", str(tmp_path / "take*.falloff"), str(tmp_path / "what?.falloff"), "--out",
                str(tmp_path / "o"), "-q", "--format", "npz"])  # fmt: skip
@@ -118,7 +118,7 @@ def test_no_output_replaces_an_input(tmp_path):
     C.base_rig().save(tmp_path / "a.npz")  # a project file that happens to end in .npz
     before = (tmp_path / "a.npz").read_bytes()
     C.base_rig().save(tmp_path / "b.falloff")
-    res = bake([tmp_path / "a.npz", tmp_path / "b.falloff"], tmp_path, "npz", mode="serial")
+    res = bake([tmp_path / "a.npz", tmp_path / "b.falloff"], tmp_path, "npz", runner="serial")
     assert [r.status for r in res] == ["failed", "baked"] and "would replace the input" in res[0].error
     assert (tmp_path / "a.npz").read_bytes() == before and Rig.open(tmp_path / "a.npz").names == ["a", "b"]
 
@@ -131,10 +131,10 @@ def test_a_damaged_manifest_means_bake_again(tmp_path, content):
     """Item 18: ``[`` x 100,000 failed its item with RecursionError on every run until --force."""
     project = C.base_project(tmp_path)
     out = tmp_path / "o"
-    (first,) = bake([project], out, "npz", mode="serial")
+    (first,) = bake([project], out, "npz", runner="serial")
     manifest = out / ".falloff-manifests" / "base.bake.json"
     manifest.write_bytes(content)
-    (again,) = bake([project], out, "npz", mode="serial")
+    (again,) = bake([project], out, "npz", runner="serial")
     assert (first.status, again.status) == ("baked", "baked")
-    (third,) = bake([project], out, "npz", mode="serial")
+    (third,) = bake([project], out, "npz", runner="serial")
     assert third.status == "skipped"  # the manifest was rewritten whole

@@ -28,7 +28,7 @@ def test_maya_xml_never_holds_control_characters(tmp_path, name):
         rig.export_weights(tmp_path / "w.xml")
     assert not (tmp_path / "w.xml").exists()
     rig.save(tmp_path / "p.falloff")
-    (r,) = bake([tmp_path / "p.falloff"], tmp_path / "o", "maya", mode="serial")
+    (r,) = bake([tmp_path / "p.falloff"], tmp_path / "o", "maya", runner="serial")
     assert r.status == "failed" and "XML cannot hold" in r.error
 
 

@@ -371,7 +371,7 @@ def test_a_bake_removes_only_its_own_temporary_files(tmp_path):
     for q in (mine, theirs):
         q.write_bytes(b"partial")
         os.utime(q, (0, 0))
-    assert bake([project], out, "npz", mode="serial")[0].status == "baked"
+    assert bake([project], out, "npz", runner="serial")[0].status == "baked"
     assert not mine.exists() and theirs.exists()
 
 

@@ -48,7 +48,7 @@ def test_fifos_fail_fast_everywhere(tmp_path):
         with pytest.raises(ExportError, match="FIFO"):
             rig.export_weights(C.fifo(tmp_path, "out.npz"), "npz")
         project = C.base_project(tmp_path)
-        (r,) = bake([project], tmp_path / "o", "npz", target_mesh=C.fifo(tmp_path, "dense.obj"), mode="serial")
+        (r,) = bake([project], tmp_path / "o", "npz", target_mesh=C.fifo(tmp_path, "dense.obj"), runner="serial")
     assert r.status == "failed" and "FIFO" in r.error
 
 
@@ -105,7 +105,7 @@ def test_globs_through_symlink_loops_find_each_project_once(tmp_path, loops):
         assert [os.path.realpath(p) for p in paths] == [os.path.realpath(d / "p.falloff")] and not unmatched
         rel = os.path.relpath(d, Path.cwd())
         assert len(expand_projects([os.path.join(rel, "**", "*.falloff")])[0]) == 1  # relative patterns too
-        res = bake([str(d / "**" / "*.falloff"), str(d / "l0" / "p.falloff")], tmp_path / "o", "npz", mode="serial")
+        res = bake([str(d / "**" / "*.falloff"), str(d / "l0" / "p.falloff")], tmp_path / "o", "npz", runner="serial")
     assert [r.status for r in res] == ["baked"]  # the same file by another path is one item
 
 
