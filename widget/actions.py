@@ -111,10 +111,11 @@ class DeformerActions:
             with self.lock:
                 self._guard(lambda: self.rig.set_limits(self.active, max_weight, min_weight))
 
-    def set_blend(self, mode: str) -> None:
-        """Set how the rig blends its deformers (:data:`falloff.engine.blend.BLEND_MODES`)."""
+    def set_blend(self, blend_mode: str) -> None:
+        """Set how the rig blends its deformers (:data:`falloff.engine.blend.BLEND_MODES`; not the
+        editor's ``mode``, orbit or paint, nor its Blend display)."""
         with self.lock:
-            self._guard(lambda: setattr(self.rig, "blend", mode))
+            self._guard(lambda: setattr(self.rig, "blend", blend_mode))
 
     def set_control_kind(self, kind: str) -> None:
         """Give the active deformer a fresh control of ``kind`` (see :func:`paint.default_control`)."""

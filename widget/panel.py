@@ -32,7 +32,7 @@ class DeformerPanel:
         Receives ``select_deformer(name)``, ``add_deformer()``, ``remove_deformer()``,
         ``rename_deformer(new)``, ``set_color(name, c)``, ``set_hidden(name, b)``,
         ``set_locked(name, b)``, ``set_metric(m)``, ``set_limits(hi, lo)``, ``set_control_kind(k)``,
-        ``set_blend(mode)``.
+        ``set_blend(blend_mode)``.
     """
 
     def __init__(self, editor: Any) -> None:
