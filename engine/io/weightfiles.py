@@ -63,7 +63,8 @@ def check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[s
 
 
 def _read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    return read_regular(path, "file", WeightsFileError, MAX_READ)
+    """The file's bytes; ``what`` names it in the errors ("no such JSON weights file: ...")."""
+    return read_regular(path, what, WeightsFileError, MAX_READ)
 
 
 def _check_read(w: np.ndarray, names: list[str], n_vertices: int | None, path: str) -> None:
@@ -207,7 +208,7 @@ def read_npz(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> 
     is decompressed, so a small file declaring a huge array allocates nothing.
     """
     p = os.fspath(path)
-    data = _read_bytes(p, "weights")
+    data = _read_bytes(p, "npz weights file")
     try:
         _check_npz_sizes(io.BytesIO(data), p, n_vertices)  # before np.load allocates what it declares
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
@@ -252,7 +253,7 @@ def write_json(path: str | os.PathLike[str], weights: Any, names: Sequence[str],
 def read_json(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> tuple[np.ndarray, list[str]]:
     """Read a JSON file from :func:`write_json`."""
     p = os.fspath(path)
-    data = _read_bytes(p, "weights")
+    data = _read_bytes(p, "JSON weights file")
     try:
         doc = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
@@ -401,7 +402,7 @@ def read_maya(
     (no entity expansion, no external resources).
     """
     p = os.fspath(path)
-    data = _read_bytes(p, "Maya deformerWeights")
+    data = _read_bytes(p, "Maya deformerWeights file")
     try:
         root = fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
