@@ -336,10 +336,6 @@ class WeightEditor(DeformerActions, PaintActions, PoseActions, Redraw, EditorSta
         self.worker.close()
         super().close()
 
-    def _commit_txn(self) -> None:
-        """Commit the undo step in progress (a stroke, a slider drag)."""
-        self.span.commit()
-
     # ================================================================== warp curve
     def _on_warp_change(self, warp: Warp, final: bool) -> None:
         try:
