@@ -4,8 +4,10 @@
     python bench/bench_accuracy.py --smoke   # two small meshes, seconds (CI)
 
 "before" is the surface front of issue 5 (bench/fmm_before.py, kept verbatim for this table);
-"now" is engine/fmm.py. Exact references: pygeodesic's exact polyhedral geodesics (MMP) on the
-shared meshes, great circles on the spheres, the straight line on flat meshes. Sections:
+"now" is engine/fmm.py; "no strips" is the same front with its strip updates off
+(``Marcher(strips=False)``: the front as it was before them, engine/strips.py). Exact
+references: pygeodesic's exact polyhedral geodesics (MMP) on the shared meshes, great circles
+on the spheres, the straight line on flat meshes. Sections:
 
 1. Below the straight line: vertices where surface < space - 1e-7 * mesh size, over random
    painted regions (boundary polylines), isolated points and both.
@@ -35,6 +37,16 @@ def _before(mesh):
     old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
     old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
     return old
+
+
+def _no_strips(mesh):
+    """The same mesh, its surface front without strip updates."""
+    from falloff.engine import Mesh
+    from falloff.engine.fmm import Marcher
+
+    out = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
+    out.__dict__["marcher"] = Marcher(out.vertices, out.faces, strips=False)
+    return out
 
 
 def _exact(mesh, sources: np.ndarray) -> np.ndarray:
@@ -123,13 +135,15 @@ def section_sources(names, count: int, smoke: bool) -> str:
         src = np.random.default_rng(1).choice(big, count, replace=False) if count > 1 else big[:1]
         exact = _exact(mesh, src)
         now = _errors(distance_field(mesh, src, "surface"), exact)
+        flat = _errors(distance_field(_no_strips(mesh), src, "surface"), exact)
         before = _errors(distance_field(old, src, "surface"), exact)
         h = _heat(mesh, src)
         heat = _errors(h, exact) if h is not None else (np.nan, np.nan)
-        rows.append([f"{name} ({mesh.n_vertices:,})", *now, *before, *heat])
+        rows.append([f"{name} ({mesh.n_vertices:,})", *now, *flat, *before, *heat])
     what = f"{count} isolated point sources" if count > 1 else "one point source"
     return table(f"{2 if count > 1 else 3}. {what.capitalize()} against pygeodesic exact: relative error %",
-                 ["mesh", "now mean", "now p99", "before mean", "before p99", "potpourri3d heat mean",
+                 ["mesh", "now mean", "now p99", "no strips mean", "no strips p99", "before mean", "before p99",
+                  "potpourri3d heat mean",
                   "potpourri3d heat p99"], rows)
 
 
@@ -153,15 +167,16 @@ def section_bad(smoke: bool) -> str:
 
         mesh = Mesh(V, F)
         now = err(distance_field(mesh, [0], "surface"))
+        flat = err(distance_field(_no_strips(mesh), [0], "surface"))
         before = err(distance_field(_before(mesh), [0], "surface"))
         heat = err(pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=True).compute_distance(0))
         data = igl.HeatGeodesicsData()
         igl.heat_geodesics_precompute(V, F.astype(np.int64), data)
         ig = err(np.asarray(igl.heat_geodesics_solve(data, np.array([0], dtype=np.int64))).ravel())
-        rows.append([f"{label} ({len(V):,} vertices, {100 * obtuse_fraction(V, F):.0f}% obtuse)", now, before,
-                     heat, ig])
+        rows.append([f"{label} ({len(V):,} vertices, {100 * obtuse_fraction(V, F):.0f}% obtuse)", now, flat,
+                     before, heat, ig])
     return table("4. Badly shaped meshes, one point source: mean relative error % against the exact distance",
-                 ["mesh", "now", "before", "potpourri3d heat (robust)", "libigl heat"], rows)
+                 ["mesh", "now", "no strips", "before", "potpourri3d heat (robust)", "libigl heat"], rows)
 
 
 def main(argv: list[str] | None = None) -> str:

@@ -86,13 +86,20 @@ def section_edit(mesh, smoke: bool) -> str:
 
     old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
     old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
+    # the same front without its strip updates (engine/strips.py), same run
+    from falloff.engine.fmm import Marcher
+
+    plain = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
+    plain.__dict__["marcher"] = Marcher(plain.vertices, plain.faces, strips=False)
     rings = ring_regions(mesh, seed, int(0.05 * mesh.n_vertices))
     # interleaved, best median of three each: on a shared machine the load moves between runs
-    before = np.inf
+    before = no_strips = np.inf
     for _ in range(3):
         before = min(before, edit_to_weights(old, seed, 0, rings=rings)[0])
+        no_strips = min(no_strips, edit_to_weights(plain, seed, 0, rings=rings)[0])
         ours = min(ours, edit_to_weights(mesh, seed, 0, rings=rings)[0])
     rows = [["falloff (fronts stop at the falloff region)", ours, 1.0],
+            ["falloff without strip updates (before them)", no_strips, no_strips / ours],
             ["falloff before issue 11 (fronts that mixed sources)", before, before / ours],
             ["potpourri3d heat, prefactored: both fields", heat_ms, heat_ms / ours]]
     try:

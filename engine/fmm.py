@@ -97,10 +97,14 @@ class Marcher:
     intrinsic : bool
         March over the intrinsic Delaunay triangulation of the same surface (default; see
         :mod:`falloff.engine.intrinsic`), or over the mesh's own faces.
+    strips : bool
+        Try strip updates (:mod:`falloff.engine.strips`; default). Off, the front is the one
+        before them: for measuring what they bring (bench/bench_accuracy.py).
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray,
-                 vertex_faces: tuple[np.ndarray, np.ndarray] | None = None, intrinsic: bool = True):
+                 vertex_faces: tuple[np.ndarray, np.ndarray] | None = None, intrinsic: bool = True,
+                 strips: bool = True):
         V = np.ascontiguousarray(vertices, dtype=np.float64)
         F = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
         if intrinsic:
@@ -115,13 +119,15 @@ class Marcher:
         self._n = len(V)
         self._pool: list[_Workspace] = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
+        self.strips = strips
+        self._xyz = V
 
     def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
         g = self._g
         return march(
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
-            ws.pb, ws.wv, ws.ex, ws.near, ws.state, ws.target, n_t, limit, ws.code, blocked,
+            ws.pb, ws.wv, ws.ex, ws.near, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips, self._xyz,
         )
 
     def _take(self) -> _Workspace:

@@ -15,7 +15,7 @@ from numba import njit
 
 from .frontier import seed, settled, touch
 from .strips import strip_pull
-from .unfolding import better, edge_length, enters_face, locate, nearest, polar, wrap_pi
+from .unfolding import better, edge_length, enters_face, locate, nearest, polar, straight_line, wrap_pi
 
 _INF = np.inf
 _PI = np.pi
@@ -25,7 +25,7 @@ _RAYS = 8
 
 @njit(cache=True, nogil=True)
 def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources, source_d,
-           dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked):
+           dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked, strips, xyz):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
     ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps
@@ -36,7 +36,8 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     passed nearest (a strip round it is tried before it is settled; -1: none). ``target``:
     vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
     to ``limit`` or to the end). ``nxt``, ``prv``, ``c2``: fan order and strip bounds
-    (:func:`falloff.engine.fans.incidences`).
+    (:func:`falloff.engine.fans.incidences`); ``strips``: try strip updates (off only to measure
+    what they bring); ``xyz`` (n, 3): vertex positions (a strip never beats the straight line).
     """
     n = len(ptr) - 1
     heap, touched, n_touched = seed(sources, source_d, dist, state)
@@ -64,10 +65,10 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         s = state[v]
         if s == 2 or d > dist[v]:
             continue  # a stale entry (the vertex was queued again with a smaller distance)
-        if near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
+        if strips and near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
             # Before v is settled: a straight line to its point feature across several faces of
             # the fan of the corner its best line passed nearest (a strip; engine/strips.py).
-            cand = strip_pull(v, near[v], d, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
+            cand = strip_pull(v, near[v], d, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
                               state, rc, rs, rl)
             if cand < d * (1.0 - 1e-12):
                 d = cand
@@ -180,7 +181,12 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                 cx, cy, which = nearest(is_seg, ax, ay, bx, by, l)
                                 crossed = enters_face(k, l, qx, qy, cx, cy)
                             if crossed:
-                                cand = np.sqrt((cx - l) ** 2 + cy * cy) + off[v]
+                                # (radii drifted on a curved surface can place the feature nearer
+                                # than the straight line to it: no path, dropped)
+                                r_u = np.sqrt((cx - l) ** 2 + cy * cy)
+                                crossed = r_u >= straight_line(xyz, u, sv_end if seg_end else sv, n) * (1.0 - 1e-12)
+                            if crossed:
+                                cand = r_u + off[v]
                                 jw = peer[j, 1 - k]
                                 # exact where both radii are, and both corners' fans flat
                                 cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .unfolding import locate
+from .unfolding import locate, straight_line
 
 _INF = np.inf
 
@@ -40,7 +40,7 @@ def crosses_rays(ux, uy, sx, sy, rc, rs, rl, lo, hi):
 
 
 @njit(cache=True, nogil=True)
-def strip_pull(u, c, du, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex, state, rc, rs, rl):
+def strip_pull(u, c, du, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex, state, rc, rs, rl):
     """The shortest strip update to ``u`` round its settled neighbour ``c``, below ``du`` (else inf).
 
     c's fan is laid flat from edge c-u (ray 0, along +x) both ways round, each face adding the
@@ -52,10 +52,15 @@ def strip_pull(u, c, du, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, 
     of the first usable ray's angle (:func:`falloff.engine.fans.incidences`), rules a walk out
     before it starts. A flat fan with an exact radius is skipped: c's own angle placed the
     feature there exactly already. ``rc``, ``rs``, ``rl`` (r,): scratch rays (cos, sin of the
-    angle, length). The other arrays are the march's (:func:`falloff.engine.march.march`).
+    angle, length); ``xyz`` (n, 3): the vertices' positions. A placement that comes nearer the
+    feature's vertex than the straight line is dropped (radii drifted on a curved surface; it is
+    no path). The other arrays are the march's (:func:`falloff.engine.march.march`).
     """
     su = sid[u]
     ou = off[u]
+    # No path to the feature (a vertex) is shorter than the straight line: radii drifted on a
+    # curved surface can place it too near, and such a placement is no path at all.
+    chord = straight_line(xyz, u, su, len(ptr) - 1)
     best = du
     found = _INF
     for j in range(ptr[u], ptr[u + 1]):
@@ -93,10 +98,10 @@ def strip_pull(u, c, du, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, 
                     if z != u and state[z] >= 2 and sid[z] == su and off[z] == ou:
                         ok, px, py = locate(r, ra[z], rl[m] * rc[m], rl[m] * rs[m], rl[m], lc, 0.0, False, 0.0, 0.0)
                         if ok and crosses_rays(lc, 0.0, px, py, rc, rs, rl, 1, m + 1):
-                            cand = np.sqrt((px - lc) ** 2 + py * py) + ou
-                            if cand < best:
-                                best = cand
-                                found = cand
+                            r_u = np.sqrt((px - lc) ** 2 + py * py)
+                            if r_u + ou < best and r_u >= chord * (1.0 - 1e-12):
+                                best = r_u + ou
+                                found = best
                 m += 1
                 i = nxt[i] if forward else prv[i]
                 if i < 0 or i == jc:

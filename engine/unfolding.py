@@ -128,3 +128,23 @@ def polar(ra, pa, thu, wr):
     return True, ra * np.cos(da), ra * np.sin(da)
 
 
+
+
+@njit(cache=True, inline="always")
+def straight_line(xyz, u, f, n):
+    """The straight-line distance from vertex ``u`` to feature ``f``: the vertex ``f`` (f < n) or
+    the segment a-b (f = n + a * n + b), over ``xyz`` (n, 3). No path on the surface is shorter."""
+    if f < n:
+        return np.sqrt((xyz[u, 0] - xyz[f, 0]) ** 2 + (xyz[u, 1] - xyz[f, 1]) ** 2 + (xyz[u, 2] - xyz[f, 2]) ** 2)
+    a = (f - n) // n
+    b = (f - n) % n
+    e0 = xyz[b, 0] - xyz[a, 0]
+    e1 = xyz[b, 1] - xyz[a, 1]
+    e2 = xyz[b, 2] - xyz[a, 2]
+    p0 = xyz[u, 0] - xyz[a, 0]
+    p1 = xyz[u, 1] - xyz[a, 1]
+    p2 = xyz[u, 2] - xyz[a, 2]
+    ee = e0 * e0 + e1 * e1 + e2 * e2
+    t = (p0 * e0 + p1 * e1 + p2 * e2) / ee if ee > 0.0 else 0.0
+    t = min(1.0, max(0.0, t))
+    return np.sqrt((p0 - t * e0) ** 2 + (p1 - t * e1) ** 2 + (p2 - t * e2) ** 2)
