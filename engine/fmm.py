@@ -39,6 +39,7 @@ from .fans import incidences
 from .frontier import dijkstra
 from .intrinsic import delaunay
 from .march import march
+from .seeding import FlippedEdges
 
 __all__ = ["FALLOFF", "FOCAL", "UNAFFECTED", "EdgeMarcher", "Marcher", "incidences"]
 
@@ -108,12 +109,16 @@ class Marcher:
         V = np.ascontiguousarray(vertices, dtype=np.float64)
         F = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
         if intrinsic:
-            F, L, original, self.flips = delaunay(V, F)
+            T, L, original, self.flips = delaunay(V, F)
         else:
-            L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
+            T, L = F, np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
             original, self.flips = np.ones(F.shape, dtype=bool), 0
-        self._g = incidences(F, L, original, len(V))
-        del F, L, original
+        self._g = incidences(T, L, original, len(V))
+        # the boundary segments a flip took away, to start next to them (engine/seeding.py)
+        lost = FlippedEdges(V, F, T, self._g) if self.flips else FlippedEdges(V, F[:0], T[:0], self._g)
+        self._fs = lost.starts()
+        self._le = lost.ends()
+        del F, T, L, original
         _release_freed_memory()
         self._ptr = self._g["ptr"]
         self._n = len(V)
@@ -128,6 +133,7 @@ class Marcher:
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
             ws.pb, ws.wv, ws.ex, ws.near, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips, self._xyz,
+            *self._fs, *self._le,
         )
 
     def _take(self) -> _Workspace:

@@ -24,8 +24,9 @@ _RAYS = 8
 
 
 @njit(cache=True, nogil=True)
-def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources, source_d,
-           dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked, strips, xyz):
+def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources,
+           source_d, dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked,
+           strips, xyz, fs_i, fs_f, le_ptr, le_other, le_len, le_th, le_fan):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
     ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps
@@ -37,7 +38,9 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
     to ``limit`` or to the end). ``nxt``, ``prv``, ``c2``: fan order and strip bounds
     (:func:`falloff.engine.fans.incidences`); ``strips``: try strip updates (off only to measure
-    what they bring); ``xyz`` (n, 3): vertex positions (a strip never beats the straight line).
+    what they bring); ``xyz`` (n, 3): vertex positions (a strip never beats the straight line);
+    ``fs_i``, ``fs_f``: boundary segments flipped away (:meth:`falloff.engine.seeding.FlippedEdges.starts`)
+    and ``le_*``: the same per end vertex (:meth:`falloff.engine.seeding.FlippedEdges.ends`).
     """
     n = len(ptr) - 1
     heap, touched, n_touched = seed(sources, source_d, dist, state)
@@ -52,6 +55,26 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         pa[v] = 0.0
         pb[v] = 0.0
         wv[v] = -1
+    for i in range(len(fs_i)):
+        # a segment of the source polyline that the intrinsic triangulation flipped away: the
+        # far corner of each mesh face with it starts at its exact distance to it, carrying it
+        c = fs_i[i, 0]
+        if dist[fs_i[i, 1]] != 0.0 or dist[fs_i[i, 2]] != 0.0 or not fs_f[i, 0] < dist[c]:
+            continue
+        if state[c] == 0 and code[c] == blocked:
+            continue
+        touched, n_touched = touch(touched, n_touched, state, c)
+        dist[c] = fs_f[i, 0]
+        off[c] = 0.0
+        sid[c] = fs_i[i, 3]
+        ex[c] = True
+        near[c] = -1
+        ra[c] = fs_f[i, 1]
+        rb[c] = fs_f[i, 2]
+        pa[c] = fs_f[i, 3]
+        pb[c] = fs_f[i, 4]
+        wv[c] = fs_i[i, 4]
+        heapq.heappush(heap, (dist[c], c))
     stop = limit + hall if limit < _INF else _INF
     # one fan laid flat at a time (strip_pull): cos, sin, length of each ray
     rc = np.empty(_RAYS)
@@ -207,6 +230,50 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                         seg = False
                                         bsid = (sv - n) // n if which == 0 else (sv - n) % n
                                         bax, bay = cx, cy
+                        if fl and on_line:
+                            # Every polyline segment v-x at v, placed by x's angle in v's flat fan:
+                            # a segment whose own faces hold only sources (a boundary two vertices
+                            # thick) still starts a front, from its ends' fans. Its edges of v's
+                            # fan first, then the ones a flip took (engine/seeding.py).
+                            lo_ = ptr[v]
+                            nf = 2 * (ptr[v + 1] - lo_)
+                            for r in range(nf + le_ptr[v + 1] - le_ptr[v]):
+                                if r < nf:
+                                    jj = lo_ + r // 2
+                                    kk = r % 2
+                                    x = np.int64(other[jj, kk])
+                                    if wg[jj] != wj or not orig[jj, kk] or other[jj, 1 - kk] == u:
+                                        continue  # another fan, no mesh edge, or this face's own
+                                    lx = ln[jj, kk]
+                                    tx = th[jj, kk]
+                                else:
+                                    q = le_ptr[v] + r - nf
+                                    x = le_other[q]
+                                    if le_fan[q] != wj:
+                                        continue
+                                    lx = le_len[q]
+                                    tx = le_th[q]
+                                if x == u or state[x] == 0 or dist[x] != 0.0:
+                                    continue
+                                ok, bx, by = polar(lx, tx, th[j, k], wrap[wj])
+                                if not ok:
+                                    continue
+                                cx, cy, which = nearest(True, 0.0, 0.0, bx, by, l)
+                                if not enters_face(k, l, qx, qy, cx, cy):
+                                    continue
+                                cand = np.sqrt((cx - l) ** 2 + cy * cy)
+                                fid = n + min(v, x) * n + max(v, x)
+                                if better(cand, True, fid, best, bex, bsid):
+                                    best = cand
+                                    passed = -1
+                                    boff = 0.0
+                                    bex = True
+                                    bsid = fid
+                                    seg = True
+                                    if v < x:
+                                        bax, bay, bbx, bby = 0.0, 0.0, bx, by
+                                    else:
+                                        bax, bay, bbx, bby = bx, by, 0.0, 0.0
                         if fl and ex[v] and fv == wj and d > 0.0:
                             # v's own feature, placed by its angle in v's flat fan: exact on a
                             # plane, and it needs no second corner, so fronts of different
