@@ -117,3 +117,22 @@ def every_control() -> list[Control]:
         CurveControl(LINE, deformed),
         SurfaceControl(QUAD_V, QUAD_F, QUAD_V + [0, 0, 0.5]),
     ]
+
+
+def two_sided_grid_rig(n: int, blend_mode: str, lock: bool) -> Rig:
+    """An n x n unit grid ("gridN") with a posed edge-metric "left" deformer (column 0 focal) and a
+    surface-metric "right" one (column n - 1 focal), blended by ``blend_mode``; "left" locked if ``lock``."""
+    v, f, col, _ = grid(n, n)
+    m = Mesh(v, f, name=f"grid{n}")
+    left = Deformer(
+        "left",
+        focal=col == 0,
+        falloff=(col > 0) & (col < n // 2),
+        metric="edges",
+        control=MatrixControl(pivot=(0.0, 0.5, 0.0)).translate((0.0, 0.0, 0.2)),
+    )
+    right = Deformer("right", focal=col == n - 1, falloff=(col < n - 1) & (col > n // 3), metric="surface")
+    rig = Rig(m, [left, right], blend=blend_mode)
+    if lock:
+        rig.set_locked("left")
+    return rig

@@ -4,12 +4,14 @@ Expected weights come from the projects' deformers evaluated one by one on the p
 blended with :func:`falloff.engine.blend.blend` (not through the bake). The Dask tests run a real
 ``distributed.LocalCluster`` of two worker processes on loopback; one test kills a worker in the
 middle of the batch and checks that every output is still right.
+
+Each module of the package has its own tests too: test_bake_batch.py, test_bake_item.py,
+test_bake_manifest.py, test_bake_report.py, test_bake_runners.py, test_bake_scheduler.py.
 """
 
 from __future__ import annotations
 
 import functools
-import io
 import json
 import os
 import shutil
@@ -20,22 +22,13 @@ import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, Rig, Warp, distance_field, export
 from falloff.engine.bake import (
-    BakeResult,
-    Progress,
     bake,
-    content_key,
-    deformer_groups,
-    expand_projects,
-    parse_formats,
-    plan,
     summary_table,
 )
 from falloff.engine.blend import blend
-from falloff.engine.controls import MatrixControl
-from falloff.engine.errors import FalloffError
 
 from . import bake_hooks
-from .geometry import grid
+from .rigs import two_sided_grid_rig
 
 NAMES = ("alpha", "bravo", "charlie", "delta")
 
@@ -63,27 +56,10 @@ def _spot_rig() -> Rig:
     )
 
 
-def _grid_rig(n: int, blend_mode: str, lock: bool) -> Rig:
-    v, f, col, _ = grid(n, n)
-    m = Mesh(v, f, name=f"grid{n}")
-    left = Deformer(
-        "left",
-        focal=col == 0,
-        falloff=(col > 0) & (col < n // 2),
-        metric="edges",
-        control=MatrixControl(pivot=(0.0, 0.5, 0.0)).translate((0.0, 0.0, 0.2)),
-    )
-    right = Deformer("right", focal=col == n - 1, falloff=(col < n - 1) & (col > n // 3), metric="surface")
-    rig = Rig(m, [left, right], blend=blend_mode)
-    if lock:
-        rig.set_locked("left")
-    return rig
-
-
 def _make(folder: Path, woody: Mesh) -> dict[str, Path]:
     folder.mkdir(parents=True, exist_ok=True)
-    rigs = {"alpha": _woody_rig(woody), "bravo": _spot_rig(), "charlie": _grid_rig(21, "normalize", True)}
-    rigs["delta"] = _grid_rig(15, "none", False)
+    rigs = {"alpha": _woody_rig(woody), "bravo": _spot_rig(), "charlie": two_sided_grid_rig(21, "normalize", True)}
+    rigs["delta"] = two_sided_grid_rig(15, "none", False)
     out = {}
     for name, rig in rigs.items():
         out[name] = folder / f"{name}.falloff"
@@ -250,19 +226,6 @@ def test_temp_files_of_a_killed_bake_are_cleared(projects, tmp_path):
     assert not old.exists() and fresh.exists() and other.exists()
 
 
-def test_content_key_follows_what_changes_the_weights(projects):
-    rig = Rig.open(projects["charlie"])
-    k = content_key(rig, ("npz",))
-    assert content_key(Rig.open(projects["charlie"]), ("npz",)) == k
-    assert content_key(rig, ("npz",), "abc") != k
-    assert content_key(rig, ("npz", "gltf")) != k
-    rig.set_locked("left", False)
-    assert content_key(rig, ("npz",)) != k
-    rig.set_locked("left", True)
-    rig.set_metric("right", "space")
-    assert content_key(rig, ("npz",)) != k
-
-
 def test_local_processes_match_serial_and_survive_a_dead_worker(projects, serial, tmp_path):
     marker = tmp_path / "killed"
     hook = functools.partial(bake_hooks.die_once, str(marker), "bravo")
@@ -290,37 +253,6 @@ def test_an_error_anywhere_in_an_item_fails_only_that_item(projects, serial, tmp
     assert [r.status for r in res] == ["baked", "baked", "failed", "baked"]
     assert res[2].error == "RuntimeError: injected failure in charlie"
     _same_as_serial(tmp_path, serial, names=("alpha", "bravo", "delta"))
-
-
-def test_planning_and_formats(tmp_path):
-    assert parse_formats("gltf, NPZ,maya,usd,glb") == ("gltf", "npz", "maya", "usd")
-    with pytest.raises(FalloffError, match="unknown bake format 'fbx'"):
-        parse_formats("gltf,fbx")
-    with pytest.raises(FalloffError, match="no bake format"):
-        parse_formats("")
-    for sub in ("a", "b"):
-        (tmp_path / sub).mkdir()
-        (tmp_path / sub / "face.falloff").write_bytes(b"")
-    paths, unmatched = expand_projects([str(tmp_path / "**" / "*.falloff"), str(tmp_path / "none*.falloff")])
-    assert len(paths) == 2 and unmatched == [str(tmp_path / "none*.falloff")]
-    items = plan(paths, tmp_path / "out", "npz", target_mesh=tmp_path / "dense" / "{stem}.obj")
-    assert len({it.name for it in items}) == 2 and all(it.name.startswith("face-") for it in items)
-    assert all(it.target_mesh == str(tmp_path / "dense" / "face.obj") for it in items)
-
-
-def test_deformer_groups_cover_every_deformer_once():
-    assert deformer_groups(3, 8) == [[0], [1], [2]]
-    assert deformer_groups(5, 2) == [[0, 2, 4], [1, 3]]
-    assert deformer_groups(1, 0) == [[0]]
-
-
-def test_progress_line_counts_done_failed_remaining():
-    s = io.StringIO()
-    bar = Progress(3, stream=s)
-    bar.update(BakeResult("a", "a", "baked"))
-    bar.update(BakeResult("b", "b", "failed", error="X: y"))
-    last = s.getvalue().splitlines()[-1]
-    assert "2/3" in last and "done 1" in last and "failed 1" in last and "remaining 1" in last
 
 
 # --------------------------------------------------------------------------------- Dask

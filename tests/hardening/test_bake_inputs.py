@@ -11,7 +11,7 @@ import unicodedata
 
 import pytest
 from falloff.engine import Rig, export
-from falloff.engine.bake import bake, check_scheduler_address, plan
+from falloff.engine.bake import bake, plan
 from falloff.engine.cli import main
 
 from ..processes import deadline
@@ -61,11 +61,6 @@ def test_bad_scheduler_addresses_are_usage_errors(tmp_path, address, capsys, mon
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", address or "tcp://h:0")
     assert main(["bake", str(project), "--out", str(tmp_path / "o")]) == 2
     assert "DASK_SCHEDULER_ADDRESS" in capsys.readouterr().err
-
-
-def test_good_scheduler_addresses_pass():
-    for a in ("tcp://10.0.0.5:8786", "10.0.0.5:8786", "tls://sched.example:8786", "tcp://[::1]:8786", "tcp://h"):
-        assert check_scheduler_address(a) == a
 
 
 # ------------------------------------------------------------------- output names (items 5, 19)
