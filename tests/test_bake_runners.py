@@ -6,7 +6,7 @@ The process pool and Dask runners are tested end to end in test_bake.py (against
 from __future__ import annotations
 
 import pytest
-from falloff.engine.bake import MODES, BakeResult, choose_mode, plan, run
+from falloff.engine.bake import RUNNERS, BakeResult, choose_runner, plan, run
 from falloff.engine.errors import FalloffError
 
 
@@ -16,7 +16,7 @@ def _no_scheduler_in_the_environment(monkeypatch):
 
 
 @pytest.mark.parametrize(
-    ("mode", "scheduler", "n_items", "workers", "expect"),
+    ("runner", "scheduler", "n_items", "workers", "expect"),
     [
         (None, None, 1, None, ("serial", None)),  # one item: no pool to start
         (None, None, 5, 1, ("serial", None)),  # one worker
@@ -27,16 +27,16 @@ def _no_scheduler_in_the_environment(monkeypatch):
         ("processes", None, 1, None, ("processes", None)),
     ],
 )
-def test_choose_mode(mode, scheduler, n_items, workers, expect):
-    assert choose_mode(mode, scheduler, n_items, workers) == expect
-    assert expect[0] in MODES
+def test_choose_runner(runner, scheduler, n_items, workers, expect):
+    assert choose_runner(runner, scheduler, n_items, workers) == expect
+    assert expect[0] in RUNNERS
 
 
-def test_the_environments_scheduler_is_used_unless_another_mode_is_asked(monkeypatch):
+def test_the_environments_scheduler_is_used_unless_another_runner_is_asked(monkeypatch):
     monkeypatch.setenv("DASK_SCHEDULER_ADDRESS", "sched.example:8786")
-    assert choose_mode(None, None, 3, None) == ("dask", "sched.example:8786")
-    assert choose_mode("dask", None, 3, None) == ("dask", "sched.example:8786")
-    assert choose_mode("processes", None, 3, None) == ("processes", None)
+    assert choose_runner(None, None, 3, None) == ("dask", "sched.example:8786")
+    assert choose_runner("dask", None, 3, None) == ("dask", "sched.example:8786")
+    assert choose_runner("processes", None, 3, None) == ("processes", None)
 
 
 def test_a_client_is_passed_through_unchecked():
@@ -44,16 +44,16 @@ def test_a_client_is_passed_through_unchecked():
         def submit(self, *args, **kwargs): ...
 
     c = Client()
-    assert choose_mode(None, c, 3, None) == ("dask", c)
+    assert choose_runner(None, c, 3, None) == ("dask", c)
 
 
-def test_bad_modes_are_usage_errors(raises):
-    with raises(FalloffError, "unknown bake mode 'threads'", "serial"):
-        choose_mode("threads", None, 3, None)
+def test_bad_runners_are_usage_errors(raises):
+    with raises(FalloffError, "unknown bake runner 'threads'", "serial"):
+        choose_runner("threads", None, 3, None)
     with raises(FalloffError, "needs a scheduler", "DASK_SCHEDULER_ADDRESS"):
-        choose_mode("dask", None, 3, None)
+        choose_runner("dask", None, 3, None)
     with raises(FalloffError, "port in 1..65535"):
-        choose_mode("dask", "tcp://h:99999", 3, None)
+        choose_runner("dask", "tcp://h:99999", 3, None)
 
 
 def test_run_serially_records_each_item_in_order(tmp_path):
