@@ -189,3 +189,49 @@ def test_gltf_errors(sheet_rig, tmp_path):
     with pytest.raises(ExportError, match="shear"):
         sheared.export_gltf(tmp_path / "s.glb", posed=True)
     sheared.export_gltf(tmp_path / "s.glb")  # the rest pose is always exportable
+
+
+def test_skin_influences_by_hand():
+    w = np.array(
+        [
+            [0.5, 0.2, 0.0, 0.0, 0.0],  # rest 0.3: [rest, 0.5, 0.2] -> joints 1, 0, 2
+            [0.8, 0.6, 0.0, 0.0, 0.0],  # sums to 1.4: no rest, renormalized
+            [0.0, 0.0, 0.0, 0.0, 0.0],  # untouched: all on the root
+            [0.1, 0.2, 0.3, 0.15, 0.05],  # six influences (rest 0.2), the top four kept: 0.3, 0.2, 0.2, 0.15
+        ]
+    )
+    joints, weights = G.skin_influences(w)
+    assert joints.dtype == np.int64 and joints.shape == weights.shape == (4, 4)
+    np.testing.assert_array_equal(joints[0], [1, 0, 2, 0])
+    np.testing.assert_allclose(weights[0], [0.5, 0.3, 0.2, 0.0])
+    np.testing.assert_array_equal(joints[1], [1, 2, 0, 0])
+    np.testing.assert_allclose(weights[1], [0.8 / 1.4, 0.6 / 1.4, 0, 0])
+    np.testing.assert_array_equal(joints[2], [0, 0, 0, 0])
+    np.testing.assert_array_equal(weights[2], [1, 0, 0, 0])
+    assert joints[3, 0] == 3 and set(joints[3, 1:3]) == {0, 2} and joints[3, 3] == 4  # ties: in index order
+    np.testing.assert_allclose(weights[3], np.array([0.3, 0.2, 0.2, 0.15]) / 0.85)
+    one, w1 = G.skin_influences(np.array([[0.25]]), max_influences=4)  # fewer influences than slots: padded
+    np.testing.assert_array_equal(one, [[0, 1, 0, 0]])
+    np.testing.assert_allclose(w1, [[0.75, 0.25, 0, 0]])
+
+
+def test_skin_influences_refuses_negative_or_non_finite_weights(raises):
+    for bad in ([[-0.1]], [[np.nan]], [0.5, 0.5]):
+        with raises(ExportError, "finite, non-negative (n, k)"):
+            G.skin_influences(bad)
+
+
+def test_check_skin_names_what_does_not_fit(sheet_rig, raises):
+    mesh = sheet_rig.mesh
+    n = mesh.n_vertices
+    w, names, piv = G.check_skin(mesh, np.zeros((n, 2)), ["a", "b"])
+    assert w.shape == (n, 2) and names == ["a", "b"] and piv.tolist() == [[0, 0, 0], [0, 0, 0]]
+    with raises(ExportError, f"{n - 1} weight rows", f"{n} vertices"):
+        G.check_skin(mesh, np.zeros((n - 1, 2)), ["a", "b"])
+    with raises(ExportError, "shape (2, 3)"):
+        G.check_skin(mesh, np.zeros((n, 2)), ["a", "b"], pivots=[[0, 0, 0]])
+    with raises(ExportError, "finite"):
+        G.check_skin(mesh, np.zeros((n, 2)), ["a", "b"], pivots=[[0, 0, 0], [np.inf, 0, 0]])
+    points = Mesh(mesh.vertices[:3], np.zeros((0, 3), dtype=np.int64))
+    with raises(ExportError, "no faces"):
+        G.check_skin(points, np.zeros((3, 1)), ["a"])

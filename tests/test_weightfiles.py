@@ -131,3 +131,61 @@ def test_write_weights_picks_the_format_from_the_extension_or_the_argument(tmp_p
     assert ET.parse(tmp_path / "a.xml").getroot().find("weights").get("shape") == "bodyShape"
     with pytest.raises(ExportError, match="options of the Maya format"):
         W.write_weights(tmp_path / "b.npz", w, ["p", "q"], shape="bodyShape")
+
+
+W4 = np.array([[0.25, 0.75, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.1, 0.2, 0.3]]) / 3.0
+
+
+@pytest.mark.parametrize(
+    ("write", "read", "ext"), [("write_npz", "read_npz", "npz"), ("write_json", "read_json", "json")]
+)
+def test_npz_and_json_writers_and_readers_round_trip_bits(tmp_path, write, read, ext):
+    path = tmp_path / f"w.{ext}"
+    getattr(W, write)(path, W4, ["a", "b", "c"], blend="anchor")
+    w, names = getattr(W, read)(path, n_vertices=4)
+    assert names == ["a", "b", "c"] and w.tobytes() == W4.tobytes()
+    if ext == "json":
+        doc = json.loads(path.read_text())
+        assert (doc["n_vertices"], doc["blend"], doc["version"]) == (4, "anchor", 1)
+    else:
+        with np.load(path, allow_pickle=False) as z:
+            assert str(z["blend"]) == "anchor" and str(z["format"]) == "falloff-weights"
+
+
+def test_maya_writer_and_reader_round_trip_bits(tmp_path, raises):
+    path = tmp_path / "w.xml"
+    W.write_maya(path, W4, ["a", "b", "c"], shape="bodyShape", deformer="skinCluster3")
+    w, names = W.read_maya(path, n_vertices=4)
+    assert names == ["a", "b", "c"] and w.tobytes() == W4.tobytes()
+    assert W.read_maya(path, n_vertices=4, deformer="skinCluster3")[0].tobytes() == W4.tobytes()
+    with raises(ExportError, "no <weights> elements for deformer 'skinCluster9'"):
+        W.read_maya(path, deformer="skinCluster9")
+    # vertices whose weight is the default are left out, and read back as it
+    W.write_maya(path, W4 + 0.5, ["a", "b", "c"], default_value=0.5)
+    els = ET.parse(path).getroot().findall("weights")
+    assert [int(e.get("size")) for e in els] == [3, 2, 1]  # the non-zeros of W4's columns
+    assert float(els[0].get("defaultValue")) == 0.5
+
+
+def test_weights_format_from_the_argument_or_the_extension(raises):
+    assert [W.weights_format(p) for p in ("a.npz", "b.JSON", "c.xml", "d.tar.xml")] == ["npz", "json", "maya", "maya"]
+    assert W.weights_format("a.txt", "XML") == "maya" and W.weights_format("a.npz", "json") == "json"
+    with raises(ExportError, "unknown weights format 'csv'"):
+        W.weights_format("a.npz", "csv")
+    with raises(ExportError, "a.csv", ".npz, .json or .xml", "format="):
+        W.weights_format("a.csv")
+
+
+def test_check_matrix_names_what_does_not_fit(raises):
+    w, names = W.check_matrix([[1, 0], [0, 1]], [7, "b"])
+    assert w.dtype == np.float64 and names == ["7", "b"]
+    with raises(ExportError, "(n_vertices, n_deformers) matrix", "(3,)"):
+        W.check_matrix([1, 2, 3], ["a"])
+    with raises(ExportError, "2 weight columns but 1 names"):
+        W.check_matrix(np.zeros((3, 2)), ["a"])
+    with raises(ExportError, "unique"):
+        W.check_matrix(np.zeros((3, 2)), ["a", "a"])
+    with raises(ExportError, "nan", "recompute"):
+        W.check_matrix([[np.nan]], ["a"])
+    with raises(ExportError, "array of numbers"):
+        W.check_matrix([["x"]], ["a"])
