@@ -115,7 +115,7 @@ def test_bad_weight_files(sheet_rig, tmp_path):
         W.read_maya(tmp_path / "bad.xml")
     with pytest.raises(ExportError, match="extension"):
         sheet_rig.export_weights(tmp_path / "w.csv")
-    with pytest.raises(WeightsFileError, match="no such JSON weights file"):
+    with pytest.raises(WeightsFileError, match=r"no such weights file \(JSON\)"):
         W.read_weights(tmp_path / "missing.json")
 
 

@@ -63,7 +63,7 @@ def check_matrix(weights: Any, names: Sequence[str]) -> tuple[np.ndarray, list[s
 
 
 def _read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    """The file's bytes; ``what`` names it in the errors ("no such JSON weights file: ...")."""
+    """The file's bytes; ``what`` names it in the errors ("no such weights file (JSON): ...")."""
     return read_regular(path, what, WeightsFileError, MAX_READ)
 
 
@@ -208,7 +208,7 @@ def read_npz(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> 
     is decompressed, so a small file declaring a huge array allocates nothing.
     """
     p = os.fspath(path)
-    data = _read_bytes(p, "npz weights file")
+    data = _read_bytes(p, "weights file (.npz)")
     try:
         _check_npz_sizes(io.BytesIO(data), p, n_vertices)  # before np.load allocates what it declares
         with np.load(io.BytesIO(data), allow_pickle=False) as z:
@@ -253,7 +253,7 @@ def write_json(path: str | os.PathLike[str], weights: Any, names: Sequence[str],
 def read_json(path: str | os.PathLike[str], *, n_vertices: int | None = None) -> tuple[np.ndarray, list[str]]:
     """Read a JSON file from :func:`write_json`."""
     p = os.fspath(path)
-    data = _read_bytes(p, "JSON weights file")
+    data = _read_bytes(p, "weights file (JSON)")
     try:
         doc = json.loads(data.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
