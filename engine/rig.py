@@ -348,10 +348,10 @@ class Rig(RigEdits, RigFiles, History):
         return self._blend
 
     @blend.setter
-    def blend(self, mode: str) -> None:
-        check_blend_mode(mode)
-        with self.transaction(f"blend {mode}"):
-            self._blend = mode
+    def blend(self, blend_mode: str) -> None:
+        check_blend_mode(blend_mode)
+        with self.transaction(f"blend {blend_mode}"):
+            self._blend = blend_mode
 
     # ------------------------------------------------------------------ weights
     @property
