@@ -12,7 +12,7 @@ import stat
 import tomllib
 from pathlib import Path
 
-from falloff.engine import ProjectFileError
+from falloff.engine import ProjectFileError, WeightsFileError
 from falloff.engine import _files as F
 
 from .processes import deadline
@@ -151,27 +151,27 @@ def test_remove_sidecars_deletes_only_the_named_suffixes(tmp_path):
 def test_open_regular_never_blocks_on_a_fifo(tmp_path, raises):
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
-    with deadline(), raises(ProjectFileError, "FIFO", "regular file"):  # a blocking open would hang
-        F.check_regular(fifo, "weights file", ProjectFileError)
+    with deadline(), raises(WeightsFileError, "FIFO", "regular file"):  # a blocking open would hang
+        F.check_regular(fifo, "weights file", WeightsFileError)
 
 
 def test_open_regular_names_what_is_wrong(tmp_path, raises):
-    with raises(ProjectFileError, "no such weights file"):
-        F.check_regular(tmp_path / "missing.json", "weights file", ProjectFileError)
-    with raises(ProjectFileError, "is a folder"):
-        F.check_regular(tmp_path, "weights file", ProjectFileError)
+    with raises(WeightsFileError, "no such weights file"):
+        F.check_regular(tmp_path / "missing.json", "weights file", WeightsFileError)
+    with raises(WeightsFileError, "is a folder"):
+        F.check_regular(tmp_path, "weights file", WeightsFileError)
     ok = tmp_path / "ok.json"
     ok.write_bytes(b"{}")
-    with F.open_regular(ok, "weights file", ProjectFileError) as f:
+    with F.open_regular(ok, "weights file", WeightsFileError) as f:
         assert f.read() == b"{}"
 
 
 def test_read_regular_refuses_files_over_the_limit_unread(tmp_path, raises):
     p = tmp_path / "w.json"
     p.write_bytes(b"0123456789")
-    assert F.read_regular(p, "weights file", ProjectFileError, limit=10) == b"0123456789"
-    with raises(ProjectFileError, "10 bytes", "refusing"):
-        F.read_regular(p, "weights file", ProjectFileError, limit=9)
+    assert F.read_regular(p, "weights file", WeightsFileError, limit=10) == b"0123456789"
+    with raises(WeightsFileError, "10 bytes", "refusing"):
+        F.read_regular(p, "weights file", WeightsFileError, limit=9)
 
 
 def _tree(root: Path) -> None:
