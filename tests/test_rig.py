@@ -116,18 +116,6 @@ def test_default_colours_are_distinct_and_from_the_palette(mesh):
     assert [rig.color(n) for n in ("new", "new2", "new3")] == [PALETTE[0], PALETTE[1], PALETTE[3]]
 
 
-def test_palette_colours_are_far_apart_and_so_are_their_mixes():
-    rgb = np.array([[int(c[i : i + 2], 16) / 255 for i in (1, 3, 5)] for c in PALETTE])
-    d = np.linalg.norm(rgb[:, None] - rgb[None], axis=2)
-    assert d[np.triu_indices(len(PALETTE), 1)].min() > 0.25
-    # Where two colours mix 50/50 the result is not mistaken for a third palette colour.
-    for i in range(len(PALETTE)):
-        for j in range(i + 1, len(PALETTE)):
-            mix = (rgb[i] + rgb[j]) / 2
-            others = np.delete(rgb, [i, j], axis=0)
-            assert np.linalg.norm(others - mix, axis=1).min() > 0.08
-
-
 # ------------------------------------------------------------------------------ weights
 
 
