@@ -136,3 +136,35 @@ def two_sided_grid_rig(n: int, blend_mode: str, lock: bool) -> Rig:
     if lock:
         rig.set_locked("left")
     return rig
+
+
+def sheet13() -> Mesh:
+    """A flat 1.2 x 1.2 sheet of 13 x 13 vertices (0.1 apart) named "sheet"."""
+    v, f, _, _ = grid(13, 13, width=1.2, height=1.2)
+    return Mesh(v, f, name="sheet")
+
+
+def x_column(mesh: Mesh, x: float, tol: float = 1e-9) -> np.ndarray:
+    """Indices of the vertices at ``x`` (one column of a grid)."""
+    return np.flatnonzero(np.abs(mesh.vertices[:, 0] - x) < tol)
+
+
+def x_band(mesh: Mesh, lo: float, hi: float) -> np.ndarray:
+    """Indices of the vertices strictly between ``x = lo`` and ``x = hi``."""
+    x = mesh.vertices[:, 0]
+    return np.flatnonzero((x > lo + 1e-9) & (x < hi - 1e-9))
+
+
+def left_deformer(mesh: Mesh) -> Deformer:
+    """On :func:`sheet13`: focal the column x = 0, falloff 0 < x < 0.6 (unaffected beyond), edges metric."""
+    return Deformer("left", focal=x_column(mesh, 0.0), falloff=x_band(mesh, 0.0, 0.6), metric="edges")
+
+
+def right_deformer(mesh: Mesh) -> Deformer:
+    """On :func:`sheet13`: focal the column x = 1.2, falloff 0.4 < x < 1.2, edges metric."""
+    return Deformer("right", focal=x_column(mesh, 1.2), falloff=x_band(mesh, 0.4, 1.2), metric="edges")
+
+
+def left_right_rig(mesh: Mesh) -> Rig:
+    """A rig of :func:`left_deformer` and :func:`right_deformer`, overlapping in 0.4 < x < 0.6."""
+    return Rig(mesh, [left_deformer(mesh), right_deformer(mesh)])

@@ -1,4 +1,4 @@
-"""The Rig: structure, blending, caching, explicit edits, undo/redo, events, deformation.
+"""The Rig: structure, blending, caching, explicit edits, deformation (undo/redo and events: test_history.py).
 
 Expected weights come from the deformers evaluated on their own and blended by hand; expected
 positions from the controls' closed-form maps.
@@ -6,46 +6,23 @@ positions from the controls' closed-form maps.
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 import pytest
 from falloff.engine import Deformer, FalloffError, Mesh, Rig, Warp
 from falloff.engine.controls import LatticeControl, MatrixControl
-from falloff.engine.rig import PALETTE, RigChange, RigError, UnknownDeformerError
+from falloff.engine.rig import PALETTE, RigError, UnknownDeformerError
 
-from .geometry import grid
-
-NX = NY = 13
+from .rigs import left_deformer, left_right_rig, right_deformer, sheet13, x_band, x_column
 
 
 @pytest.fixture(scope="module")
 def mesh() -> Mesh:
-    v, f, _, _ = grid(NX, NY, width=1.2, height=1.2)
-    return Mesh(v, f, name="sheet")
-
-
-def _col(mesh: Mesh, x: float, tol: float = 1e-9) -> np.ndarray:
-    return np.flatnonzero(np.abs(mesh.vertices[:, 0] - x) < tol)
-
-
-def _band(mesh: Mesh, lo: float, hi: float) -> np.ndarray:
-    x = mesh.vertices[:, 0]
-    return np.flatnonzero((x > lo + 1e-9) & (x < hi - 1e-9))
-
-
-def _left(mesh):
-    # focal: column x = 0; falloff: 0 < x < 0.6 (unaffected beyond).
-    return Deformer("left", focal=_col(mesh, 0.0), falloff=_band(mesh, 0.0, 0.6), metric="edges")
-
-
-def _right(mesh):
-    return Deformer("right", focal=_col(mesh, 1.2), falloff=_band(mesh, 0.4, 1.2), metric="edges")
+    return sheet13()
 
 
 @pytest.fixture
 def rig(mesh) -> Rig:
-    return Rig(mesh, [_left(mesh), _right(mesh)])
+    return left_right_rig(mesh)
 
 
 def _by_hand(mesh, deformers, mode="normalize", locked=()):
@@ -69,7 +46,7 @@ def _by_hand(mesh, deformers, mode="normalize", locked=()):
 def test_structure_add_remove_rename_reorder(mesh):
     rig = Rig(mesh)
     assert len(rig) == 0 and rig.weights().shape == (mesh.n_vertices, 0)
-    a = rig.add(_left(mesh))
+    a = rig.add(left_deformer(mesh))
     b = rig.add("b", focal=[5], falloff=[6, 7, 8], metric="edges")
     assert isinstance(b, Deformer) and rig.names == ["left", "b"]
     assert rig["b"] is b and rig[0] is a and "left" in rig and a in rig
@@ -120,13 +97,13 @@ def test_default_colours_are_distinct_and_from_the_palette(mesh):
 
 
 def test_weights_match_blend_by_hand(mesh, rig):
-    expect = _by_hand(mesh, [_left(mesh), _right(mesh)])
+    expect = _by_hand(mesh, [left_deformer(mesh), right_deformer(mesh)])
     np.testing.assert_allclose(rig.weights(), expect, atol=1e-15)
     w = rig.weights()
     some = w.sum(axis=1) > 0
     np.testing.assert_allclose(w[some].sum(axis=1), 1.0, rtol=1e-14)
     assert some.all()  # focal columns at both ends, falloff bands overlap in the middle
-    np.testing.assert_array_equal(rig.raw_weights()[:, 0], _left(mesh).weights(mesh))
+    np.testing.assert_array_equal(rig.raw_weights()[:, 0], left_deformer(mesh).weights(mesh))
 
 
 def test_anchor_and_none(mesh, rig):
@@ -143,7 +120,7 @@ def test_locked_deformer_is_untouched_by_normalization(mesh, rig):
     rig.set_locked("right")
     assert rig.is_locked("right") and rig.locked == [False, True]
     w = rig.weights()
-    np.testing.assert_array_equal(w[:, 1], _right(mesh).weights(mesh))
+    np.testing.assert_array_equal(w[:, 1], right_deformer(mesh).weights(mesh))
     np.testing.assert_allclose(w, _by_hand(mesh, rig.deformers, locked=("right",)), atol=1e-15)
     with pytest.raises(RigError, match="locked"):
         rig.set_regions("right", focal=[0])
@@ -177,7 +154,7 @@ def test_only_changed_deformers_are_recomputed(mesh, rig, monkeypatch):
     rig.blend = "anchor"
     rig.weights()
     assert calls == []
-    rig.set_regions("right", focal=_col(mesh, 1.1))
+    rig.set_regions("right", focal=x_column(mesh, 1.1))
     rig.weights()
     assert calls == ["right"]
     calls.clear()
@@ -203,14 +180,14 @@ def _neighbours(mesh: Mesh) -> list[set[int]]:
 
 def test_set_add_smooth_and_clear(mesh, rig):
     base = rig.deformer_weights("left")
-    idx = _band(mesh, 0.0, 0.6)[:5]
+    idx = x_band(mesh, 0.0, 0.6)[:5]
     rig.set_weights("left", idx, [0.1, 0.2, 0.3, 0.4, 0.5])
     w = rig.deformer_weights("left")
     np.testing.assert_array_equal(w[idx], [0.1, 0.2, 0.3, 0.4, 0.5])
     others = np.setdiff1d(np.arange(mesh.n_vertices), idx)
     np.testing.assert_array_equal(w[others], base[others])
     # add on top of a set value, and on a computed value (clamped to [0, 1]).
-    free = _band(mesh, 0.0, 0.6)[10:13]
+    free = x_band(mesh, 0.0, 0.6)[10:13]
     rig.add_weights("left", np.r_[idx[:2], free], 0.25)
     w = rig.deformer_weights("left")
     np.testing.assert_allclose(w[idx[:2]], [0.35, 0.45], atol=1e-15)
@@ -220,7 +197,7 @@ def test_set_add_smooth_and_clear(mesh, rig):
     # smooth: w_i <- (1 - s) w_i + s * mean of neighbours, computed with explicit loops.
     rig.clear_edits("left")
     np.testing.assert_array_equal(rig.deformer_weights("left"), base)
-    sel = _band(mesh, 0.0, 0.6)[::3]
+    sel = x_band(mesh, 0.0, 0.6)[::3]
     nb = _neighbours(mesh)
     expect = base.copy()
     for _ in range(2):
@@ -230,7 +207,7 @@ def test_set_add_smooth_and_clear(mesh, rig):
     rig.smooth_weights("left", sel, strength=0.5, iterations=2)
     np.testing.assert_allclose(rig.deformer_weights("left"), expect, atol=1e-14)
     # Edits survive a region edit (they are the deformer's corrections).
-    rig.set_regions("left", falloff=_band(mesh, 0.0, 0.7))
+    rig.set_regions("left", falloff=x_band(mesh, 0.0, 0.7))
     np.testing.assert_allclose(rig.deformer_weights("left")[sel], expect[sel], atol=1e-14)
     with pytest.raises(FalloffError):
         rig.set_weights("left", [0], 1.5)
@@ -243,140 +220,6 @@ def test_set_weights_values_follow_the_callers_order(mesh, rig):
     np.testing.assert_array_equal(rig.deformer_weights("left")[[3, 5, 9]], [0.3, 0.5, 0.9])
 
 
-# ---------------------------------------------------------------------------- undo / redo
-
-
-def test_undo_redo_walks_every_kind_of_edit(mesh, rig):
-    snapshots = []
-
-    def snap():
-        snapshots.append((rig.names, rig.colors, rig.hidden, rig.locked, rig.blend, rig.weights()))
-
-    snap()
-    steps = [
-        lambda: rig.set_regions("left", focal=_col(mesh, 0.1), falloff=_band(mesh, 0.1, 0.7)),
-        lambda: rig.paint_region("left", _col(mesh, 0.2), "focal"),
-        lambda: rig.set_metric("left", "space"),
-        lambda: rig.set_warp("left", Warp.linear()),
-        lambda: rig.set_limits("right", max_weight=0.8, min_weight=0.1),
-        lambda: rig.set_weights("right", [0, 1, 2], 0.7),
-        lambda: rig.add_weights("left", [3, 4], 0.2),
-        lambda: rig.smooth_weights("left", _band(mesh, 0.1, 0.7)),
-        lambda: rig.set_position("left", (0, 0, 1)),
-        lambda: rig.set_control("right", MatrixControl(pivot=(1.2, 0.6, 0))),
-        lambda: rig.add(Deformer("mid", focal=_col(mesh, 0.6), falloff=_band(mesh, 0.3, 0.9), metric="edges")),
-        lambda: rig.rename("mid", "middle"),
-        lambda: rig.set_color("middle", "#123456"),
-        lambda: rig.reorder(["middle", "left", "right"]),
-        lambda: rig.set_locked("left"),
-        lambda: rig.set_hidden("right"),
-        lambda: setattr(rig, "blend", "anchor"),
-        lambda: rig.remove("right"),
-        lambda: rig.clear_edits("middle"),
-    ]
-    for step in steps:
-        step()
-        snap()
-    n = len(rig.history)
-    assert n == len(steps) - 1  # clear_edits on a deformer with no edits changes nothing
-    snapshots.pop()  # the no-op step's snapshot; snapshots[-1] is the current state
-
-    def same(a, b):
-        return a[:5] == b[:5] and np.array_equal(a[5], b[5])
-
-    for i in range(len(snapshots) - 2, -1, -1):
-        assert rig.undo() is not None
-        now = (rig.names, rig.colors, rig.hidden, rig.locked, rig.blend, rig.weights())
-        assert same(now, snapshots[i]), f"undo to step {i}"
-    assert rig.undo() is None and not rig.can_undo
-    for i in range(1, len(snapshots)):
-        assert rig.redo() is not None
-        now = (rig.names, rig.colors, rig.hidden, rig.locked, rig.blend, rig.weights())
-        assert same(now, snapshots[i]), f"redo to step {i}"
-    # A new edit after undo clears the redo stack.
-    rig.undo()
-    rig.set_color("middle", "#000000")
-    assert not rig.can_redo
-
-
-def test_undo_restores_the_same_objects(mesh, rig):
-    d = rig["left"]
-    ctl = MatrixControl(pivot=(0, 0.6, 0))
-    rig.set_control("left", ctl)
-    with rig.edit_control("left") as joint:
-        joint.translate((0, 0, 1))
-    moved = rig.deform()
-    rig.undo()
-    assert rig["left"] is d and d.control is ctl and ctl.is_identity()
-    rig.redo()
-    np.testing.assert_array_equal(rig.deform(), moved)
-
-
-def test_transaction_is_one_step_and_rolls_back_on_error(mesh, rig):
-    before = rig.weights()
-    with rig.transaction("stroke"):
-        rig.paint_region("left", [20, 21], "focal")
-        rig.paint_region("left", [22], "focal")
-        rig["right"].min_weight = 0.2  # straight on the deformer: captured too
-    assert rig.history[-1] == "stroke" and len(rig.history) == 1
-    rig.undo()
-    np.testing.assert_array_equal(rig.weights(), before)
-    assert rig["right"].min_weight == 0.0
-    with pytest.raises(FalloffError):
-        with rig.transaction("bad"):
-            rig.set_metric("left", "space")
-            rig.set_metric("left", "telepathy")
-    assert rig["left"].metric == "edges" and not rig.can_undo
-    # Manual enter/exit, as a widget does across mouse events.
-    cm = rig.transaction("drag")
-    cm.__enter__()
-    rig.paint_region("left", [30], "focal")
-    with pytest.raises(RigError):
-        rig.undo()
-    cm.__exit__(None, None, None)
-    assert rig.history == ["drag"]
-
-
-# ---------------------------------------------------------------------------------- events
-
-
-def test_observe_reports_changes(mesh, rig):
-    seen: list[RigChange] = []
-    stop = rig.observe(seen.append)
-    rig.set_regions("left", focal=_col(mesh, 0.1))
-    assert seen[-1].what >= {"weights", "deform"} and seen[-1].names == ("left",) and seen[-1].source == "edit"
-    rig.set_color("right", "#000000")
-    assert seen[-1].what == {"display"} and seen[-1].names == ("right",)
-    rig.add(Deformer("extra"))
-    assert "structure" in seen[-1].what and "extra" in seen[-1].names
-    rig.undo()
-    assert seen[-1].source == "undo" and "structure" in seen[-1].what
-    rig.redo()
-    assert seen[-1].source == "redo"
-    rig.set_control("left", MatrixControl())
-    with rig.edit_control("left") as c:
-        c.translate((1, 0, 0))
-    assert seen[-1].what == {"deform"}
-    n = len(seen)
-    with rig.transaction("two"):
-        rig.set_metric("left", "space")
-        rig.set_metric("right", "space")
-    assert len(seen) == n + 1 and set(seen[-1].names) == {"left", "right"}
-    stop()
-    rig.set_metric("left", "edges")
-    assert len(seen) == n + 1
-
-    def broken(change):
-        raise RuntimeError("view crashed")
-
-    rig.observe(broken)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        rig.set_metric("left", "space")
-    assert any("view crashed" in str(w.message) for w in caught)
-    assert rig["left"].metric == "space"
-
-
 # ------------------------------------------------------------------------------ deformation
 
 
@@ -384,7 +227,7 @@ def test_identity_controls_give_the_rest_pose(mesh, rig):
     rig.set_control("left", MatrixControl(pivot=(0, 0.6, 0)))
     rig.set_control("right", LatticeControl.around(mesh.vertices, (3, 3, 3)))
     np.testing.assert_allclose(rig.deform(), mesh.vertices, atol=1e-12)
-    assert np.array_equal(Rig(mesh, [_left(mesh)]).deform(), mesh.vertices)  # no control at all
+    assert np.array_equal(Rig(mesh, [left_deformer(mesh)]).deform(), mesh.vertices)  # no control at all
 
 
 @pytest.mark.parametrize("mode", ["normalize", "anchor", "none"])
