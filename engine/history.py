@@ -190,8 +190,12 @@ class History:
         return unsubscribe
 
     def unobserve(self, callback: Callable[[RigChange], Any]) -> None:
-        """Stop calling ``callback`` (no error if it was not observing)."""
-        self._observers = [cb for cb in self._observers if cb is not callback]
+        """Stop calling ``callback`` (no error if it was not observing).
+
+        Compared by equality, so ``rig.unobserve(view.on_change)`` removes ``rig.observe(view.on_change)``:
+        a bound method is a new object at every attribute access.
+        """
+        self._observers = [cb for cb in self._observers if cb != callback]
 
     def _emit(self, change: RigChange) -> None:
         for cb in list(self._observers):
