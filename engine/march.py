@@ -21,6 +21,11 @@ _INF = np.inf
 _PI = np.pi
 #: rays of a fan laid flat for a strip update (a half turn of faces; more is rare)
 _RAYS = 8
+#: a face update's line that crosses the far edge this near a corner (a fraction of the edge)
+#: is tried for a strip round that corner. One point source on homer / spot, and the ogre edit's
+#: CPU time against no strips: 0.5 (always) 0.50% / 0.24%, ~1.3x; 0.4: 0.57% / 0.29%, ~1.3x;
+#: 0.3: 0.65% / 0.35%, ~1.25x (on a loaded machine, +-10%; docs/DISTANCES.md)
+_NEAR = 0.4
 
 
 @njit(cache=True, nogil=True)
@@ -215,10 +220,12 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                 cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]
                                 if better(cand, cex, sv, best, bex, bsid):
                                     best = cand
-                                    # the corner nearer where the line crosses edge v-w: a strip
-                                    # round it is tried before u is settled (strip_pull)
+                                    # where the line crosses edge v-w near a corner, a strip round
+                                    # that corner is tried before u is settled (strip_pull): the
+                                    # middle of the edge is left alone, for speed (docs/DISTANCES.md)
                                     den = wx * cy - wy * (cx - l)
-                                    passed = v if den == 0.0 or abs(2.0 * l * cy) < abs(den) else w
+                                    at = abs(l * cy / den) if den != 0.0 else 0.0
+                                    passed = v if at < _NEAR else (w if at > 1.0 - _NEAR else -1)
                                     boff = off[v]
                                     bex = cex
                                     bsid = sv_end if seg_end else sv

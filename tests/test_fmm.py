@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from falloff.engine import Mesh, distance_field
 from falloff.engine.regions import boundary_mask
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from .geometry import MESHES, great_circle, grid, jittered_square, obtuse_flat, obtuse_fraction, twisted_sphere
 
@@ -146,10 +148,9 @@ def _exact(mesh: Mesh, sources: np.ndarray) -> np.ndarray:
 # Issue 11's targets against pygeodesic's exact polyhedral geodesics: several point sources mean
 # <= 0.5% and p99 <= 3%; one point source mean <= 0.3%. Where a mesh does not meet a target yet
 # its bound is the measured value plus a margin, so a regression still fails (docs/DISTANCES.md,
-# "Known limits"): homer's several-source mean 0.59%; one source homer 0.98%, spot 0.45%,
-# cheburashka 0.62%.
-SEVERAL = {"homer": (0.0065, 0.03), "stanford-bunny": (0.005, 0.03), "spot": (0.005, 0.03), "fandisk": (0.005, 0.03)}
-ONE = {"homer": 0.0105, "spot": 0.005, "cheburashka": 0.0068, "fandisk": 0.003, "stanford-bunny": 0.003}
+# "Known limits"): one source homer 0.57%, cheburashka 0.44%.
+SEVERAL = {"homer": (0.005, 0.03), "stanford-bunny": (0.005, 0.03), "spot": (0.005, 0.03), "fandisk": (0.005, 0.03)}
+ONE = {"homer": 0.0062, "spot": 0.003, "cheburashka": 0.0049, "fandisk": 0.003, "stanford-bunny": 0.003}
 
 
 @pytest.mark.parametrize("name", sorted(SEVERAL))
@@ -167,12 +168,18 @@ def test_several_point_sources_against_exact_geodesics(name):
 
 @pytest.mark.parametrize("name", sorted(ONE))
 def test_one_point_source_against_exact_geodesics(name):
+    # and the strip updates (engine/strips.py) bring the front nearer the exact geodesics than
+    # the same front without them
+    from falloff.engine.fmm import Marcher
+
     mesh = _load(name)
     src = np.flatnonzero(mesh.components == np.argmax(mesh.component_sizes))[:1]
     exact = _exact(mesh, src)
-    d = distance_field(mesh, src, "surface")
     ok = np.isfinite(exact) & (exact > 0)
-    assert np.mean(np.abs(d[ok] - exact[ok]) / exact[ok]) <= ONE[name]
+    ours = np.mean(np.abs(distance_field(mesh, src, "surface")[ok] - exact[ok]) / exact[ok])
+    plain = Marcher(mesh.vertices, mesh.faces, strips=False).field(src)
+    assert ours <= ONE[name]
+    assert ours < np.mean(np.abs(plain[ok] - exact[ok]) / exact[ok])
 
 
 @pytest.mark.parametrize("radius", [0.12, 0.23])
@@ -187,3 +194,58 @@ def test_a_round_region_on_a_flat_grid_is_the_straight_line_to_its_boundary(radi
     src = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
     np.testing.assert_allclose(distance_field(mesh, src, "surface"), distance_field(mesh, src, "space"),
                                rtol=1e-6, atol=1e-12)
+
+
+def test_a_boundary_edge_the_intrinsic_triangulation_flipped_is_still_a_segment():
+    # On the 94%-obtuse square the intrinsic triangulation flips about 550 of the mesh's edges
+    # away. The two ends of such an edge as sources are the segment between them for "space";
+    # the surface front starts it from the mesh faces it belonged to, so it is the same segment.
+    from falloff.engine.intrinsic import delaunay
+
+    V, F = obtuse_flat(500, 1)
+    mesh = Mesh(V, F)
+    T = delaunay(V, F)[0]
+    n = len(V)
+    kept = np.sort(np.r_[T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]], axis=1)
+    edges = np.unique(np.sort(np.r_[F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]], axis=1), axis=0)
+    lost = edges[~np.isin(edges[:, 0] * n + edges[:, 1], kept[:, 0] * n + kept[:, 1])]
+    assert len(lost) > 300
+    for a, b in lost[np.random.default_rng(3).choice(len(lost), 12, replace=False)]:
+        np.testing.assert_allclose(distance_field(mesh, [a, b], "surface"), distance_field(mesh, [a, b], "space"),
+                                   rtol=1e-6, atol=1e-12)
+
+
+_FLAT = {}
+
+
+def _flat(kind: int) -> Mesh:
+    """Flat convex meshes made here: jittered Delaunay squares (three seeds, two jitters) and a
+    square with 94% obtuse faces."""
+    if kind not in _FLAT:
+        _FLAT[kind] = Mesh(*(obtuse_flat(400, 3) if kind == 4 else jittered_square(0.05, (0.2, 0.4)[kind % 2], kind)))
+    return _FLAT[kind]
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kind=st.integers(0, 4), what=st.sampled_from(["points", "region", "polyline", "both"]),
+       points=st.integers(4, 9), centre=st.tuples(st.floats(0.2, 0.8), st.floats(0.2, 0.8)),
+       radius=st.floats(0.08, 0.3), seed=st.integers(0, 2**31))
+def test_flat_meshes_any_source_set_is_never_shorter_than_the_straight_line(kind, what, points, centre, radius, seed):
+    # On a flat convex mesh the geodesic is the straight line, so "space" is the exact answer.
+    # The surface front is never below it for any source set: isolated points, a round painted
+    # region's boundary, a straight polyline (a half-plane's boundary), and points with a region.
+    # Known gap (docs/DISTANCES.md): with several sources or bent boundaries up to a few % of
+    # the vertices, where fronts of different features meet, still come out long.
+    mesh = _flat(kind)
+    V = mesh.vertices
+    rng = np.random.default_rng(seed)
+    pts = rng.choice(mesh.n_vertices, points, replace=False)
+    if what == "polyline":
+        inside = V[:, 0] + 0.3 * V[:, 1] < centre[0] + 0.15
+    else:
+        inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
+    line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+    src = {"points": pts, "region": line, "polyline": line, "both": np.union1d(line, pts)}[what]
+    surface = distance_field(mesh, src, "surface")
+    space = distance_field(mesh, src, "space")
+    assert np.all(surface >= space - 1e-7 * mesh.scale), float(np.min(surface - space))
