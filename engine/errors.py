@@ -12,16 +12,18 @@ MAX_MESSAGE = 2000
 
 
 def clip(value: object, limit: int = 200) -> str:
-    """``str(value)`` cut in the middle to at most about ``limit`` characters, saying how long it was.
+    """``str(value)`` cut in the middle to at most ``limit`` characters, saying how long it was.
 
     For repeating user values (names, paths, fields of a file) in messages: a 50 MB field must
-    not make a 50 MB message.
+    not make a 50 MB message. Both ends are kept (at least 8 characters each, so a ``limit``
+    under about 50 gives a little more).
     """
     s = value if isinstance(value, str) else str(value)
     if len(s) <= limit:
         return s
-    keep = max(limit // 2 - 10, 8)
-    return f"{s[:keep]}...[{len(s)} characters]...{s[-keep:]}"
+    middle = f"...[{len(s)} characters]..."
+    keep = max((limit - len(middle)) // 2, 8)
+    return f"{s[:keep]}{middle}{s[-keep:]}"
 
 
 def qclip(value: object, limit: int = 200) -> str:
