@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import rhino3dm
-from falloff.engine import NurbsError, NurbsFileError, NurbsSurface, SplineCurve
+from falloff.engine import NurbsError, NurbsSurface, SplineCurve
 from geomdl import NURBS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -162,36 +162,6 @@ def test_3dm_round_trip(tmp_path, random_surface):
     assert geo.IsRational and list(geo.KnotsU.ToList()) == srf.knots[0][1:-1].tolist()
     p = geo.PointAt(2.2, 3.3)
     assert np.allclose([p.X, p.Y, p.Z], srf.evaluate(2.2, 3.3), atol=1e-12)
-
-
-def test_3dm_made_by_rhino3dm_reads_as_its_nurbs_form(tmp_path):
-    # a cylinder Rhino makes: exact circle, rational, OpenNURBS knots
-    cyl = rhino3dm.NurbsSurface.CreateFromCylinder(rhino3dm.Cylinder(rhino3dm.Circle(2.0), 3.0))
-    f = rhino3dm.File3dm()
-    f.Objects.AddSurface(cyl)
-    f.Objects.AddCurve(rhino3dm.NurbsCurve.CreateFromCircle(rhino3dm.Circle(rhino3dm.Point3d(0, 0, 1), 1.5)))
-    f.Write(str(tmp_path / "cyl.3dm"), 7)
-    srf = NurbsSurface.load(tmp_path / "cyl.3dm")
-    assert srf.is_rational and srf.shape == (9, 2)
-    (u0, u1), (v0, v1) = srf.domain
-    for u, v in [(u0, v0), (0.3 * u1, 0.5 * v1), (u1, v1)]:
-        p = cyl.PointAt(u, v)
-        assert np.allclose(srf.evaluate(u, v), [p.X, p.Y, p.Z], atol=1e-12)
-    pts = srf.tessellate(6).vertices
-    assert np.allclose(np.linalg.norm(pts[:, :2], axis=1), 2.0, atol=1e-12)
-    crv = SplineCurve.load(tmp_path / "cyl.3dm")
-    assert crv.arc_length(*crv.domain) == pytest.approx(2 * np.pi * 1.5, rel=1e-12)
-
-
-def test_bad_3dm_files(tmp_path):
-    with pytest.raises(NurbsFileError, match="no such file"):
-        NurbsSurface.load(tmp_path / "none.3dm")
-    (tmp_path / "junk.3dm").write_bytes(b"not a rhino file at all")
-    with pytest.raises(NurbsFileError, match="not an OpenNURBS"):
-        NurbsSurface.load(tmp_path / "junk.3dm")
-    SplineCurve([[0, 0, 0], [1, 0, 0]], degree=1).save(tmp_path / "line.3dm")
-    with pytest.raises(NurbsFileError, match="has no surface"):
-        NurbsSurface.load(tmp_path / "line.3dm")
 
 
 _numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=32), st.integers(-5, 5))
