@@ -47,7 +47,7 @@ __all__ = ["FALLOFF", "FOCAL", "UNAFFECTED", "EdgeMarcher", "Marcher", "incidenc
 class _Workspace:
     """Per-query work arrays, reset after each query in O(touched)."""
 
-    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "state", "target", "code")
+    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "line", "state", "target", "code")
 
     def __init__(self, n: int) -> None:
         self.dist = np.full(n, np.inf)
@@ -61,6 +61,7 @@ class _Workspace:
         self.sid = np.zeros(n, dtype=np.int64)
         self.ex = np.zeros(n, dtype=np.bool_)
         self.near = np.zeros(n, dtype=np.int64)
+        self.line = np.zeros(n, dtype=np.bool_)
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
@@ -132,8 +133,8 @@ class Marcher:
         return march(
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
-            ws.pb, ws.wv, ws.ex, ws.near, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips, self._xyz,
-            *self._fs, *self._le,
+            ws.pb, ws.wv, ws.ex, ws.near, ws.line, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips,
+            self._xyz, *self._fs, *self._le,
         )
 
     def _take(self) -> _Workspace:

@@ -21,16 +21,11 @@ _INF = np.inf
 _PI = np.pi
 #: rays of a fan laid flat for a strip update (a half turn of faces; more is rare)
 _RAYS = 8
-#: a face update's line that crosses the far edge this near a corner (a fraction of the edge)
-#: is tried for a strip round that corner. One point source on homer / spot, and the ogre edit's
-#: CPU time against no strips: 0.5 (always) 0.50% / 0.24%, ~1.3x; 0.4: 0.57% / 0.29%, ~1.3x;
-#: 0.3: 0.65% / 0.35%, ~1.25x (on a loaded machine, +-10%; docs/DISTANCES.md)
-_NEAR = 0.4
 
 
 @njit(cache=True, nogil=True)
 def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources,
-           source_d, dist, off, sid, ra, pa, rb, pb, wv, ex, near, state, target, n_targets, limit, code, blocked,
+           source_d, dist, off, sid, ra, pa, rb, pb, wv, ex, near, line, state, target, n_targets, limit, code, blocked,
            strips, xyz, fs_i, fs_f, le_ptr, le_other, le_len, le_th, le_fan):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
@@ -39,7 +34,9 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     ``off`` (the distance at the point: a start offset, or a pseudo-source's own distance),
     the radii ``ra``, ``rb`` to the feature's points A and B (B = A for a point), and their
     angles ``pa``, ``pb`` in fan ``wv`` of the vertex, and ``near``: the corner its best path
-    passed nearest (a strip round it is tried before it is settled; -1: none). ``target``:
+    passed nearest (a strip round it is tried before it is settled; -1: none), and ``line``:
+    whether its feature came from a boundary polyline (a segment, or the end one became; those
+    fronts are not tried for strips: they cost an edit 1.3x, docs/DISTANCES.md). ``target``:
     vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
     to ``limit`` or to the end). ``nxt``, ``prv``, ``c2``: fan order and strip bounds
     (:func:`falloff.engine.fans.incidences`); ``strips``: try strip updates (off only to measure
@@ -55,6 +52,16 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         sid[v] = v
         ex[v] = True
         near[v] = -1
+        # an end of a polyline segment (another source one mesh edge away) is part of the line
+        line[v] = False
+        if dist[v] == 0.0:
+            for j in range(ptr[v], ptr[v + 1]):
+                for k in range(2):
+                    if orig[j, k] and state[other[j, k]] != 0 and dist[other[j, k]] == 0.0:
+                        line[v] = True
+            for q in range(le_ptr[v], le_ptr[v + 1]):
+                if state[le_other[q]] != 0 and dist[le_other[q]] == 0.0:
+                    line[v] = True
         ra[v] = 0.0
         rb[v] = 0.0
         pa[v] = 0.0
@@ -74,6 +81,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         sid[c] = fs_i[i, 3]
         ex[c] = True
         near[c] = -1
+        line[c] = True
         ra[c] = fs_f[i, 1]
         rb[c] = fs_f[i, 2]
         pa[c] = fs_f[i, 3]
@@ -139,6 +147,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 bby = 0.0
                 seg = False
                 passed = v
+                bline = line[v]
                 fl = wj >= 0 and flat[wj]
                 if not (fl and ex[v]):
                     # The edge update keeps v's feature, a little farther (straight on past v).
@@ -169,6 +178,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                 a_ = min(v, w)
                                 b_ = max(v, w)
                                 bsid = n + a_ * n + b_
+                                bline = True
                                 bex = True
                                 boff = 0.0
                                 seg = True
@@ -220,15 +230,14 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                 cex = fl and ex[v] and ex[w] and jw >= 0 and wg[jw] >= 0 and flat[wg[jw]]
                                 if better(cand, cex, sv, best, bex, bsid):
                                     best = cand
-                                    # where the line crosses edge v-w near a corner, a strip round
-                                    # that corner is tried before u is settled (strip_pull): the
-                                    # middle of the edge is left alone, for speed (docs/DISTANCES.md)
+                                    # the corner nearer where the line crosses edge v-w: a strip
+                                    # round it is tried before u is settled (strip_pull)
                                     den = wx * cy - wy * (cx - l)
-                                    at = abs(l * cy / den) if den != 0.0 else 0.0
-                                    passed = v if at < _NEAR else (w if at > 1.0 - _NEAR else -1)
+                                    passed = v if den == 0.0 or abs(2.0 * l * cy) < abs(den) else w
                                     boff = off[v]
                                     bex = cex
                                     bsid = sv_end if seg_end else sv
+                                    bline = line[v]
                                     seg = is_seg
                                     bax, bay, bbx, bby = ax, ay, bx, by
                                     if is_seg and which != 2 and not bex:
@@ -276,6 +285,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                     boff = 0.0
                                     bex = True
                                     bsid = fid
+                                    bline = True
                                     seg = True
                                     if v < x:
                                         bax, bay, bbx, bby = 0.0, 0.0, bx, by
@@ -300,6 +310,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                         boff = off[v]
                                         bex = True
                                         bsid = sv
+                                        bline = line[v]
                                         seg = is_seg
                                         bax, bay, bbx, bby = ax, ay, bx, by
                 if su >= 2:
@@ -317,7 +328,8 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                     # feature (as in better). So a mesh scaled by 1e6 gives the same.
                     continue
                 dist[u] = best
-                near[u] = -1 if bex else passed
+                near[u] = -1 if bex or bline else passed
+                line[u] = bline
                 off[u] = boff
                 ex[u] = bex
                 sid[u] = bsid

@@ -148,9 +148,9 @@ def _exact(mesh: Mesh, sources: np.ndarray) -> np.ndarray:
 # Issue 11's targets against pygeodesic's exact polyhedral geodesics: several point sources mean
 # <= 0.5% and p99 <= 3%; one point source mean <= 0.3%. Where a mesh does not meet a target yet
 # its bound is the measured value plus a margin, so a regression still fails (docs/DISTANCES.md,
-# "Known limits"): one source homer 0.57%, cheburashka 0.44%.
+# "Known limits"): one source homer 0.50%, cheburashka 0.39%.
 SEVERAL = {"homer": (0.005, 0.03), "stanford-bunny": (0.005, 0.03), "spot": (0.005, 0.03), "fandisk": (0.005, 0.03)}
-ONE = {"homer": 0.0062, "spot": 0.003, "cheburashka": 0.0049, "fandisk": 0.003, "stanford-bunny": 0.003}
+ONE = {"homer": 0.0055, "spot": 0.003, "cheburashka": 0.0044, "fandisk": 0.003, "stanford-bunny": 0.003}
 
 
 @pytest.mark.parametrize("name", sorted(SEVERAL))
