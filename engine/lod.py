@@ -6,7 +6,8 @@ most of them are smaller than a pixel. :func:`level_of_detail` clusters the vert
 (vertex clustering, Rossignac and Borrel 1993) and keeps, per cell, the *original* vertex nearest
 the cell's mean, so what is drawn at a kept vertex is exactly the model's value there: colours
 ``rgb[lod.vertices]``, deformed positions ``positions[lod.vertices]``. A cell never joins
-vertices of different connected parts (two fingers stay two). The model itself is untouched:
+vertices of different connected parts (two fingers stay two), and a face that the clustering folded
+over is turned back, so no hole is cut where it was. The model itself is untouched:
 painting, picking and weights use every vertex.
 """
 
@@ -92,7 +93,8 @@ def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, norm
     """One vertex per (grid cell, connected part); faces whose corners fall in three cells.
 
     A face that folds over (its normal against its corners' surface normals: a sliver where the
-    kept vertices cross) is dropped, so the drawn surface has no back faces turned outwards.
+    kept vertices cross) is turned back (its corners reversed): dropping it would leave a hole, and
+    kept as it is, two-sided lighting would draw it dark.
     """
     cell = np.floor((v - v.min(axis=0)) / h).astype(np.int64)
     parts = np.asarray(parts, dtype=np.int64)
@@ -123,7 +125,8 @@ def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, norm
     tri = v[rep[cf]]
     face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     along = np.einsum("ij,ij->i", face_n, normals[rep[cf]].sum(axis=1))
-    return LevelOfDetail(rep.astype(np.int64), cf[along > 0], len(faces))
+    cf[along < 0] = cf[along < 0][:, ::-1]  # a fold-over sliver, turned back
+    return LevelOfDetail(rep.astype(np.int64), cf, len(faces))
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from .conftest import copy_mesh, opened, settle, write_cells, write_notebook
-from .labpage import changed_pixels, count_foreground
+from .labpage import changed_pixels, count_foreground, count_hue
 from .test_editor_browser import HELPERS, visible_points
 
 pytestmark = pytest.mark.browser
@@ -287,6 +287,11 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         p.page.evaluate(HOOK_JS, drawn * 3)  # a colour buffer: 3 bytes per drawn vertex
         p.click_button("falloff-mode", "Paint")
         _, px = visible_points(p, [(0.0, 0.2), (-0.2, 0.0), (0.2, -0.2)])
+        p.page.mouse.move(5, 5)
+        p.page.wait_for_timeout(500)
+        before = p.snap("12-sphere-before")
+        # the level of detail is drawn: the sphere fills the view's middle, not a blank canvas
+        assert count_foreground(before) > 0.15 * before.width * before.height, "the sphere is not drawn"
         frame_ms, kernel_ms, upload_ms = [], [], []
         for xy in px:
             ((x, y),) = p.to_page([xy])
@@ -318,3 +323,10 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         (artifacts / "latency-sphere655k.json").write_text(json.dumps(report, indent=2))
         print("\ndab latency on the 655k sphere:", json.dumps(report, indent=2))
         assert p.value("len(editor.rig[0].focal)") > 0
+        p.page.mouse.move(5, 5)
+        p.page.wait_for_timeout(500)
+        after = p.snap("12-sphere-after")
+        assert count_hue(after, 6.0) > 300, "the dabs' focal red is not on the drawn sphere"  # colors.FOCAL_RGB
+        assert changed_pixels(before, after) > 300
+        assert "drawn with" in p.value("editor.status.value")  # the status says the view is reduced
+        p.snap_page("12-sphere-editor")
