@@ -301,29 +301,36 @@ def glob_files(pattern: str, *, limit: int = 1_000_000) -> list[str]:
 
     Symlinked folders are followed, but under ``**`` each real folder (device, inode) is entered
     once, so a link back up the tree (``d/l -> .``) neither repeats files nor runs on; hits that
-    are the same file by another path are kept once. At most ``limit`` files are returned.
+    are the same file by another path are kept once (the smallest path seen). At most
+    ``limit`` files are returned, counted as distinct real files while walking, so aliases never
+    use up the limit while more distinct files exist.
     """
-    hits = _walk_glob(pattern, limit) if "**" in pattern else glob.glob(pattern)
-    out: list[str] = []
-    seen: set[str] = set()
-    for h in sorted(hits):
-        try:
-            if not stat.S_ISREG(os.stat(h).st_mode):
-                continue
-        except OSError:
-            continue
-        real = os.path.realpath(h)
-        if real not in seen:
-            seen.add(real)
-            out.append(h)
-    return out[:limit]
+    by_real: dict[str, str] = {}  # real path -> the path kept for it
+    if "**" in pattern:
+        _walk_glob(pattern, limit, by_real)
+    else:
+        for h in glob.glob(pattern):
+            _keep(h, by_real)
+    return sorted(by_real.values())[:limit]
+
+
+def _keep(path: str, by_real: dict[str, str]) -> None:
+    """Record ``path`` if it is a regular file, one path per real file (the smallest name)."""
+    try:
+        if not stat.S_ISREG(os.stat(path).st_mode):
+            return
+    except OSError:
+        return
+    real = os.path.realpath(path)
+    if real not in by_real or path < by_real[real]:
+        by_real[real] = path
 
 
 def _visible(name: str, seg: str) -> bool:
     return not name.startswith(".") or seg.startswith(".")  # glob's rule for hidden names
 
 
-def _walk_glob(pattern: str, limit: int) -> list[str]:
+def _walk_glob(pattern: str, limit: int, found: dict[str, str]) -> None:
     parts = pattern.replace(os.sep, "/").split("/") if os.sep != "/" else pattern.split("/")
     i = 0
     while i < len(parts) - 1 and not glob.has_magic(parts[i]):
@@ -331,7 +338,6 @@ def _walk_glob(pattern: str, limit: int) -> list[str]:
     root = "/".join(parts[:i])
     if pattern.startswith("/") and not root:
         root = "/"
-    found: list[str] = []
     visited: set[tuple[int, int, int]] = set()
 
     def listing(folder: str) -> list[os.DirEntry[str]]:
@@ -361,9 +367,9 @@ def _walk_glob(pattern: str, limit: int) -> list[str]:
                 return
             visited.add(key)
             if last:
-                found.extend(
-                    os.path.join(folder, e.name) for e in listing(folder) if _visible(e.name, "") and not is_dir(e)
-                )
+                for e in listing(folder):
+                    if _visible(e.name, "") and not is_dir(e):
+                        _keep(os.path.join(folder, e.name), found)
             else:
                 walk(folder, k + 1)
             for e in listing(folder):
@@ -373,8 +379,7 @@ def _walk_glob(pattern: str, limit: int) -> list[str]:
         if not glob.has_magic(seg):
             path = os.path.join(folder, seg) if folder else seg
             if last:
-                if os.path.lexists(path):
-                    found.append(path)
+                _keep(path, found)
             elif os.path.isdir(path):
                 walk(path, k + 1)
             return
@@ -383,9 +388,8 @@ def _walk_glob(pattern: str, limit: int) -> list[str]:
                 continue
             path = os.path.join(folder, e.name) if folder else e.name
             if last:
-                found.append(path)
+                _keep(path, found)
             elif is_dir(e):
                 walk(path, k + 1)
 
     walk(root, i)
-    return found

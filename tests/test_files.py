@@ -218,3 +218,20 @@ def test_written_files_get_ordinary_permissions(sheet_rig, tmp_path):
     assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o640
 
 
+def test_glob_files_limit_counts_distinct_files_not_aliases(tmp_path):
+    # the top folder holds only five links to one file and is listed before the folder below it,
+    # so a walk that counts raw hits is full before it ever reaches the three other files
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    for name in ("real.obj", "x.obj", "y.obj", "z.obj"):
+        (sub / name).write_bytes(b"")
+    for k in range(5):
+        (tmp_path / f"alias{k}.obj").symlink_to(sub / "real.obj")
+    pattern = str(tmp_path / "**" / "*.obj")
+    distinct = {str(sub / n) for n in ("real.obj", "x.obj", "y.obj", "z.obj")}
+    for limit in (2, 3, 4):
+        got = F.glob_files(pattern, limit=limit)
+        real = [os.path.realpath(h) for h in got]
+        assert len(got) == limit, limit
+        assert len(set(real)) == limit and set(real) <= distinct, limit
+    assert {os.path.realpath(h) for h in F.glob_files(pattern, limit=10)} == distinct
