@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, Mesh, RigError
+from falloff.engine import Deformer, Mesh, Rig, RigError
 from falloff.engine.weights_cache import WeightsCache
 
 from .geometry import grid
@@ -34,3 +34,19 @@ def test_installed_weights_must_fit():
     d = Deformer("d", focal=[0], falloff=[1])
     with pytest.raises(RigError, match=r"shape \(4,\)"):
         WeightsCache().install(d, np.zeros(3), 4)
+
+
+def test_undo_restores_weights_from_the_cache():
+    v, f, _, _ = grid(41, 41, 2.0, 2.0)
+    rig = Rig(Mesh(v, f), [Deformer("d", focal=[820], falloff=np.arange(300, 1300))])
+    rig.deformer_weights("d")
+    with rig.transaction("stroke"):
+        for k in range(8):  # a long stroke: more states than the plain cache holds
+            rig.set_regions("d", focal=np.arange(820, 822 + k))
+            rig.deformer_weights("d")
+    computed = rig.stats["computed"]
+    rig.undo()
+    rig.deformer_weights("d")
+    rig.redo()
+    rig.deformer_weights("d")
+    assert rig.stats["computed"] == computed, "undo or redo recomputed weights it had"

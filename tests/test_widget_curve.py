@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 from falloff.engine import Warp
+from falloff.widget import colors as C
 from falloff.widget.curve import WarpCurveEditor, sanitize_points
 
 
@@ -122,3 +123,27 @@ def test_custom_stays_monotone_a_dragged_point_pushes_its_neighbours():
     np.testing.assert_allclose(ed.points[:, 1], [0, 0.2, 0.2, 0.2, 1])
     grid = np.linspace(0, 1, 201)
     assert np.all(np.diff(ed.warp()(grid)) >= -1e-12)
+
+
+def test_warp_curve_drag_recomputes_live_and_is_one_step(editor):
+    ed = editor
+    ed.rig.set_regions("d", focal=[220], falloff=np.arange(ed.mesh.n_vertices))
+    ed.rig.clear_history()
+    ed.curve.preset.value = "custom"
+    for y in (0.4, 0.3, 0.2):
+        ed.curve.drag_point(2, 0.5, y, final=False)
+        assert ed.rig["d"].warp.points[2, 1] == y  # the rig follows while dragging
+    ed.curve.drag_point(2, 0.5, 0.2, final=True)  # the mouse released where it was
+    assert ed.rig.history == ["warp d", "warp curve"]
+    ed.wait()
+    rgb = ed.viewport.last_colors
+    assert ed.last_error is None
+    np.testing.assert_allclose(rgb[220], C.FOCAL_RGB, atol=1e-6)
+    # nothing is unaffected: the engine infers the edge from the falloff vertices farthest from
+    # the focal one, and the regions view shows that stand-in
+    d = np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1)
+    far = int(np.argmax(d))
+    np.testing.assert_allclose(rgb[far], C.UNAFFECTED_INFERRED_RGB, atol=1e-6)
+    assert np.sum(np.all(np.isclose(rgb, C.FALLOFF_RGB, atol=1e-6), axis=1)) > 0.8 * ed.mesh.n_vertices
+    ed.undo()
+    assert ed.rig["d"].warp.kind == "custom" and ed.curve.warp() == ed.rig["d"].warp

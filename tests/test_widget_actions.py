@@ -1,0 +1,152 @@
+"""widget/actions.py: what the editor's buttons do (deformer, painting and pose actions), each an
+undoable Rig or paint call."""
+
+from __future__ import annotations
+
+import numpy as np
+from falloff.engine import Deformer, Mesh, Rig
+from falloff.engine import paint as P
+from falloff.engine import selection as S
+from falloff.widget import WeightEditor
+from falloff.widget import colors as C
+
+from .geometry import MESHES
+from .mouse import gesture, ndc_of, ndc_of_vertex
+
+HOMER = MESHES / "homer.obj"
+
+
+def test_pivot_tool_puts_the_joint_inside_the_limb():
+    homer = Mesh.load(HOMER)
+    ed = WeightEditor(Rig(homer), width=400, height=500)
+    try:
+        ed.wait()
+        ed.set_mode("paint")
+        ed.set_tool("pivot")
+        vpm = ed.viewport.view_projection()
+        ndc, _ = S.project(homer, vpm)
+        vis = S.visible(homer, vpm)
+        top = np.flatnonzero(vis)[np.argmax(homer.vertices[vis, 1])]  # the top of the head
+        head = homer.vertices[:, 1] > homer.vertices[top, 1] - 0.12
+        aim = ndc[top, :2] - [0.0, 0.08]
+        gesture(ed, [aim])
+        pivot = ed.rig[0].control.pivot
+        hits = P.limb_hits(homer, vpm, aim)
+        assert len(hits) == 2
+        np.testing.assert_allclose(pivot, 0.5 * (hits[0][1] + hits[1][1]), atol=1e-12)
+        # inside the head: within its bounding box, behind the front surface
+        lo, hi = homer.vertices[head].min(axis=0), homer.vertices[head].max(axis=0)
+        assert np.all(pivot > lo) and np.all(pivot < hi)
+        assert ed.rig.history == ["control deformer1"]
+    finally:
+        ed.close()
+
+
+def test_symmetry_and_weight_brushes_on_homer():
+    homer = Mesh.load(HOMER)
+    ed = WeightEditor(Rig(homer, [Deformer("arms")]), width=400, height=500, symmetry="x")
+    try:
+        ed.wait()
+        m = ed.rig.mirror("x")
+        assert ed.symmetry == "x" and ed.symmetry_button.value and "symmetry X" in ed.status.value
+        ed.set_mode("paint")
+        ed.radius.value = 0.04
+        vpm = ed.viewport.view_projection()
+        vis = S.visible(homer, vpm)
+        left = np.flatnonzero(vis & (homer.vertices[:, 0] < m.center - 0.1) & m.matched)
+        i = int(left[len(left) // 2])
+        gesture(ed, [ndc_of(ed, homer.vertices[[i]])[0]])
+        focal = ed.rig["arms"].focal
+        assert i in focal and m.index[i] in focal, "the dab's mirror image was not painted"
+        near = focal[homer.vertices[focal, 0] < m.center]
+        far = focal[homer.vertices[focal, 0] > m.center]
+        assert abs(len(near) - len(far)) <= 0.3 * len(near)
+        assert ed.rig.history == ["brush stroke"]
+        # falloff around it, then a Value brush stroke on the weights: one undo step, both sides
+        ed.rig.set_regions("arms", falloff=m.mirror_mask(S.grow(homer, P.region_mask(ed.rig, "arms", "focal"), 4)))
+        w0 = ed.rig.deformer_weights("arms")
+        ed.set_brush("value")
+        ed.brush_value, ed.brush_strength = 0.0, 1.0
+        ed.brush_softness = 0.0
+        gesture(ed, [ndc_of(ed, homer.vertices[[i]])[0]])
+        w = ed.rig.deformer_weights("arms")
+        assert ed.rig.history[-1] == "brush stroke"
+        assert w[i] == 0.0 and w[m.index[i]] == 0.0 and w0[i] == 1.0
+        corrected = P.corrected_mask(ed.rig["arms"], homer.n_vertices)
+        assert corrected[i] and corrected[m.index[i]]
+        ed.set_display("weights")
+        ed.wait()
+        rgb = ed.viewport.last_colors
+        np.testing.assert_allclose(rgb[i], 0.5 * np.asarray(C.LIGHT) + 0.5 * np.asarray(C.CORRECTED), atol=1e-6)
+        # smooth, add, flood, clear corrections
+        ed.set_brush("smooth")
+        ed.brush_strength = 0.5
+        ed.radius.value = 0.08
+        old = ed.rig.deformer_weights("arms")
+        gesture(ed, [ndc_of(ed, homer.vertices[[i]])[0]])
+        new = ed.rig.deformer_weights("arms")
+        changed = np.flatnonzero(np.abs(new - old) > 1e-12)
+        # hard brush (softness 0): each vertex moves half way to its neighbours' mean
+        expect = old[changed] + 0.5 * (P.neighbour_mean(homer, old, changed) - old[changed])
+        np.testing.assert_allclose(new[changed], expect, atol=1e-9)
+        assert (homer.vertices[changed, 0] < m.center).any() and (homer.vertices[changed, 0] > m.center).any()
+        ed.set_brush("add")
+        ed.op = "subtract"
+        ed.brush_value = 1.0
+        ed.target = "focal"
+        ed.flood()
+        assert ed.rig.history[-1] == "flood add"
+        assert np.all(ed.rig.deformer_weights("arms")[focal] <= 0.5 + 1e-9)
+        ed.clear_corrections()
+        np.testing.assert_allclose(ed.rig.deformer_weights("arms"), w0)
+        ed.undo()  # the corrections are back
+        assert P.corrected_mask(ed.rig["arms"], homer.n_vertices)[focal].all()
+        name = ed.mirror_deformer()
+        assert name == "arms_mirror" and ed.active == name
+    finally:
+        ed.close()
+
+
+def test_primitive_and_region_buttons(editor):
+    ed = editor
+    ed.set_mode("paint")
+    ed.set_tool("sphere")
+    ed.radius.value = 0.25
+    gesture(ed, [ndc_of_vertex(ed, 220)])
+    expect = np.linalg.norm(ed.mesh.vertices - ed.mesh.vertices[220], axis=1) <= 0.25
+    assert set(ed.rig["d"].focal.tolist()) == set(np.flatnonzero(expect).tolist())
+    assert ed.viewport.marker.visible
+    n = len(ed.rig["d"].focal)
+    ed.grow()
+    assert len(ed.rig["d"].focal) > n
+    ed.shrink()
+    ed.invert()
+    assert len(ed.rig["d"].focal) > ed.mesh.n_vertices / 2
+    ed.clear()
+    assert len(ed.rig["d"].focal) == 0
+    assert len(ed.rig.history) == 5
+
+
+def test_deformer_panel_actions(editor):
+    ed = editor
+    name = ed.add_deformer()
+    assert ed.rig.names == ["d", name] and ed.active == name
+    assert len(ed.panel.rows.children) == 2
+    ed.rename_deformer("jaw")
+    assert ed.rig.names == ["d", "jaw"] and ed.active == "jaw"
+    ed.set_color("jaw", "#00ff00")
+    ed.set_hidden("jaw", True)
+    ed.set_locked("jaw", True)
+    assert ed.rig.color("jaw").lower() == "#00ff00" and ed.rig.is_hidden("jaw") and ed.rig.is_locked("jaw")
+    ed.set_metric("space")  # locked: refused, shown in the status line, the editor goes on
+    assert "locked" in ed.status.value and ed.rig["jaw"].metric == "surface"
+    ed.set_locked("jaw", False)
+    ed.set_metric("space")
+    ed.set_limits(0.8, 0.1)
+    assert ed.rig["jaw"].metric == "space" and ed.rig["jaw"].max_weight == 0.8
+    ed.set_blend("anchor")
+    assert ed.rig.blend == "anchor" and ed.panel.blend.value == "anchor"
+    ed.remove_deformer()
+    assert ed.rig.names == ["d"] and ed.active == "d"
+    ed.undo()
+    assert ed.rig.names == ["d", "jaw"]
