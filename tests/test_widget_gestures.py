@@ -3,13 +3,18 @@ strokes, marquee and lasso, orbit, picks on the displayed surface, locked deform
 
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
 import pytest
-from falloff.engine import Deformer
+from falloff.engine import Deformer, Mesh, Rig
 from falloff.engine import controls as CT
 from falloff.engine import selection as S
 from falloff.widget import colors as C
+from falloff.widget.gestures import SpanEdit
 
+from .geometry import grid
 from .mouse import gesture, ndc_of, ndc_of_vertex, uv_of
 
 
@@ -144,3 +149,84 @@ def test_a_failing_mouse_handler_shows_in_the_status_line(editor, monkeypatch):
     ed.viewport.screen_up.uv = uv_of([0.0, 0.0])
     gesture(ed, [ndc_of_vertex(ed, 220)])
     assert 220 in ed.rig["d"].focal
+
+
+def test_span_edit_makes_one_undo_step_of_many_edits():
+    v, f, _, _ = grid(5, 5, 1.0, 1.0)
+    rig = Rig(Mesh(v, f), [Deformer("d")])
+    errors: list[Exception] = []
+    span = SpanEdit(rig, threading.RLock(), errors.append)
+    assert not span.active
+    span.commit()  # nothing open: nothing happens
+    span.open("drag")
+    rig.set_regions("d", focal=[0])
+    span.open("drag")  # the same label goes on in the open span
+    rig.set_regions("d", focal=[0, 1])
+    assert span.active and span.label == "drag" and rig.history == []
+    span.open("stroke")  # another label commits the first span
+    rig.set_regions("d", focal=[0, 1, 2])
+    span.commit()
+    assert not span.active and rig.history == ["drag", "stroke"] and errors == []
+    rig.undo()
+    assert rig["d"].focal.tolist() == [0, 1]
+    span.open("slider")
+    rig.set_regions("d", falloff=[7])
+    span.commit_later(0.05)
+    for _ in range(200):  # the timer commits on its own thread
+        if not span.active:
+            break
+        time.sleep(0.01)
+    assert not span.active and rig.history[-1] == "slider"
+
+
+def test_pick_hits_the_surface_under_the_mouse_or_nothing(editor):
+    ed = editor
+    hit = ed.gestures.pick(ndc_of_vertex(ed, 220))
+    assert hit is not None
+    face, rest, shown = hit
+    assert 220 in ed.mesh.faces[face]
+    np.testing.assert_allclose(rest, ed.mesh.vertices[220], atol=1e-6)
+    np.testing.assert_allclose(shown, rest)
+    corners = ndc_of(ed, ed.mesh.vertices[[0, 20, 420, 440]])
+    beyond = corners.max(axis=0) + 0.05  # up and right of the whole square
+    assert np.all(beyond < 1.0) and ed.gestures.pick(beyond) is None
+
+
+def test_picks_on_the_displayed_surface_map_back_to_rest(editor):
+    ed = editor
+    t = np.array([0.25, 0.0, 0.0])  # the square drawn shifted right in its plane
+    ed.gestures.set_shown(ed.mesh.vertices + t)
+    np.testing.assert_allclose(ed.gestures.shown_mesh().vertices, ed.mesh.vertices + t)
+    _face, rest, shown = ed.gestures.pick(ndc_of(ed, (ed.mesh.vertices[220] + t)[None])[0])
+    np.testing.assert_allclose(shown, ed.mesh.vertices[220] + t, atol=1e-6)
+    np.testing.assert_allclose(rest, ed.mesh.vertices[220], atol=1e-6)
+    ed.gestures.set_shown(None)
+    assert ed.gestures.shown_mesh() is ed.display_mesh
+
+
+def test_leaving_the_canvas_ends_the_stroke_as_one_step(editor):
+    ed = editor
+    ed.set_mode("paint")
+    ed.radius.value = 0.15
+    vp = ed.viewport
+    vp.screen_down.uv = uv_of(ndc_of_vertex(ed, 10 * 21 + 5))
+    vp.screen_move.uv = uv_of(ndc_of_vertex(ed, 10 * 21 + 8))
+    assert ed.span.active and ed.gestures.button_down
+    vp.screen_leave.uv = uv_of([1.0, 0.0])  # released outside: no up event comes
+    ed.wait()
+    assert not ed.span.active and not ed.gestures.button_down
+    assert ed.rig.history == ["brush stroke"] and {10 * 21 + 5, 10 * 21 + 8} <= set(ed.rig["d"].focal.tolist())
+
+
+def test_end_drops_the_marquee_being_drawn(editor):
+    ed = editor
+    ed.set_mode("paint")
+    ed.set_tool("marquee")
+    vp = ed.viewport
+    vp.screen_down.uv = uv_of([-0.3, -0.3])
+    vp.screen_move.uv = uv_of([0.3, 0.3])
+    assert len(ed.gestures.shape) == 2
+    ed.gestures.end()
+    vp.screen_up.uv = uv_of([0.3, 0.3])
+    ed.wait()
+    assert ed.gestures.shape == [] and len(ed.rig["d"].focal) == 0 and ed.rig.history == []
