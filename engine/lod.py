@@ -6,8 +6,10 @@ most of them are smaller than a pixel. :func:`level_of_detail` clusters the vert
 (vertex clustering, Rossignac and Borrel 1993) and keeps, per cell, the *original* vertex nearest
 the cell's mean, so what is drawn at a kept vertex is exactly the model's value there: colours
 ``rgb[lod.vertices]``, deformed positions ``positions[lod.vertices]``. A cell never joins
-vertices of different connected parts (two fingers stay two), and a face that the clustering folded
-over is turned back, so no hole is cut where it was. The model itself is untouched:
+vertices of different connected parts (two fingers stay two), a thin part squashed flat into one
+layer of cells loses both its sides (a triangle met twice cancels, counted mod 2), and a face that
+the clustering folded over is turned back: so a closed mesh is drawn closed, with no edge used by
+one face only, and an open one keeps its own boundary. The model itself is untouched:
 painting, picking and weights use every vertex.
 """
 
@@ -90,7 +92,7 @@ def level_of_detail(mesh: Mesh, max_faces: int | None) -> LevelOfDetail:
 
 
 def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, normals: np.ndarray) -> LevelOfDetail:
-    """One vertex per (grid cell, connected part); faces whose corners fall in three cells.
+    """One vertex per (grid cell, connected part); faces whose corners fall in three cells, met an odd number of times.
 
     A face that folds over (its normal against its corners' surface normals: a sliver where the
     kept vertices cross) is turned back (its corners reversed): dropping it would leave a hole, and
@@ -115,18 +117,53 @@ def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, norm
     rep = order[first]  # rep[c]: the vertex standing for cluster c (clusters come out sorted)
     cf = cluster[faces]
     keep = (cf[:, 0] != cf[:, 1]) & (cf[:, 1] != cf[:, 2]) & (cf[:, 0] != cf[:, 2])
-    cf = cf[keep]
-    s = np.sort(cf, axis=1)
-    if k < 2_000_000:  # one integer per triangle (k**3 < 2**63): a fast unique
-        _, once = np.unique((s[:, 0] * k + s[:, 1]) * k + s[:, 2], return_index=True)
-    else:
-        _, once = np.unique(s, axis=0, return_index=True)
-    cf = cf[np.sort(once)]
+    cf = _odd_faces(cf[keep], k)
     tri = v[rep[cf]]
     face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     along = np.einsum("ij,ij->i", face_n, normals[rep[cf]].sum(axis=1))
     cf[along < 0] = cf[along < 0][:, ::-1]  # a fold-over sliver, turned back
     return LevelOfDetail(rep.astype(np.int64), cf, len(faces))
+
+
+def _odd_faces(cf: np.ndarray, k: int) -> np.ndarray:
+    """The clustered faces that do not cancel: each triangle once if it came an odd number of times.
+
+    Clustering maps a closed surface to a closed one only counted mod 2: every edge is used an even
+    number of times *with repeats*. A thin part squashed into one cell layer gives the same triangle
+    twice, its two sides; keeping one copy (a plain unique) leaves an edge used once, a hole, and
+    dropping both leaves every edge even. So a closed mesh gives a LOD with no one-sided edge, and
+    an open one keeps (the image of) its own boundary.
+
+    Parameters
+    ----------
+    cf : (f, 3) int64
+        Triangles over cluster indices in ``[0, k)``, no two corners equal.
+    k : int
+        The number of clusters.
+
+    Returns
+    -------
+    (g, 3) int64
+        Each triangle met an odd number of times, once, in first-met order, wound as most of its
+        copies are (so a sheet's two sides, cancelled, never decide it).
+    """
+    s = np.sort(cf, axis=1)
+    if k < 2_000_000:  # one integer per triangle (k**3 < 2**63): a fast unique
+        _, first, inv = np.unique((s[:, 0] * k + s[:, 1]) * k + s[:, 2], return_index=True, return_inverse=True)
+    else:
+        _, first, inv = np.unique(s, axis=0, return_index=True, return_inverse=True)
+    inv = inv.ravel()
+    # +1 where the corners run as an even (cyclic) order of the sorted ones, -1 where reversed
+    a, b, c = cf[:, 0], cf[:, 1], cf[:, 2]
+    even = (a < b).astype(np.int64) + (b < c) + (c < a) == 2
+    times = np.bincount(inv, minlength=len(first))
+    net = np.bincount(inv, weights=np.where(even, 1.0, -1.0), minlength=len(first))
+    odd = np.flatnonzero(times % 2 == 1)
+    odd = odd[np.argsort(first[odd])]
+    out = s[first[odd]]
+    back = net[odd] < 0  # odd count: net is odd, never 0
+    out[back] = out[back][:, ::-1]
+    return out
 
 
 def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import trimesh
 from falloff.engine import Mesh, MeshError
 from falloff.engine.lod import level_of_detail, vertex_normals
 
@@ -64,3 +65,101 @@ def test_vertex_normals_by_hand_and_as_mesh():
     np.testing.assert_allclose(vertex_normals(mesh.vertices, mesh.faces), mesh.vertex_normals, atol=1e-12)
     lone = vertex_normals(np.vstack([V, [[9.0, 9.0, 9.0]]]), F)  # a vertex no face touches
     np.testing.assert_array_equal(lone[-1], 0.0)
+
+
+# -- closed in, closed out: the drawn surface of a watertight mesh has no hole ------------------
+
+
+def _one_sided_edges(faces: np.ndarray) -> np.ndarray:
+    """Edges (e, 2) used by exactly one face, found by trimesh's own edge grouping (a peer)."""
+    edges = trimesh.geometry.faces_to_edges(np.asarray(faces)).copy()
+    edges.sort(axis=1)
+    return edges[trimesh.grouping.group_rows(edges, require_count=1)]
+
+
+def _boundary_loops(faces: np.ndarray) -> int:
+    """How many closed loops the one-sided edges make (connected pieces of the boundary graph)."""
+    edges = _one_sided_edges(faces)
+    return len(trimesh.graph.connected_components(edges, min_len=1)) if len(edges) else 0
+
+
+def _bumpy_cigar() -> tuple[np.ndarray, np.ndarray]:
+    """A closed icosphere(6) stretched 3 : 1 : 0.4 with bumps: thin, elongated, wavy."""
+    V, F = icosphere(6)
+    bumps = 1.0 + 0.15 * np.sin(7.0 * V[:, 0]) * np.cos(5.0 * V[:, 1]) * np.sin(3.0 * V[:, 2] + 1.0)
+    return V * bumps[:, None] * [3.0, 1.0, 0.4], F
+
+
+def _closed_meshes() -> dict[str, Mesh]:
+    V6, F6 = icosphere(6)
+    V7, F7 = icosphere(7)
+    meshes = {"icosphere6": Mesh(V6, F6), "icosphere7": Mesh(V7, F7), "bumpy cigar": Mesh(*_bumpy_cigar())}
+    for name in ("spot.obj", "homer.obj", "cow.obj", "fandisk.obj"):
+        meshes[name] = Mesh.load(MESHES / name)
+    return meshes
+
+
+@pytest.fixture(scope="module")
+def closed_meshes() -> dict[str, Mesh]:
+    return _closed_meshes()
+
+
+def _check_drawn_surface(mesh: Mesh, budget: int):
+    """The LOD's own invariants: budget, original vertices, outward faces; returns it."""
+    lod = level_of_detail(mesh, budget)
+    assert lod.reduced and 0 < len(lod.faces) <= budget
+    # every drawn vertex is one of the mesh's own, once; every face corner is a drawn vertex
+    assert lod.vertices.min() >= 0 and lod.vertices.max() < mesh.n_vertices
+    assert len(np.unique(lod.vertices)) == len(lod.vertices)
+    assert lod.faces.min() >= 0 and lod.faces.max() < len(lod.vertices)
+    # wound as the model: a drawn face's normal points the way the model's surface does at its
+    # corners (the model's own vertex normals), for nearly all of the drawn area
+    tri = np.asarray(mesh.vertices)[lod.vertices][lod.faces]
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    along = np.einsum("ij,ij->i", cross, np.asarray(mesh.vertex_normals)[lod.vertices][lod.faces].sum(axis=1))
+    area = np.linalg.norm(cross, axis=1)
+    assert area[along > 0].sum() > 0.98 * area.sum()
+    return lod
+
+
+CLOSED = ["icosphere6", "icosphere7", "bumpy cigar", "spot.obj", "homer.obj", "cow.obj", "fandisk.obj"]
+
+
+@pytest.mark.parametrize("name", CLOSED)
+def test_a_closed_mesh_is_drawn_closed(closed_meshes, name):
+    mesh = closed_meshes[name]
+    # the input is watertight by a peer's judgement, so any one-sided drawn edge is a hole we cut
+    assert trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).is_watertight
+    for budget in (mesh.n_faces // 40, mesh.n_faces // 12, mesh.n_faces // 4, mesh.n_faces // 2):
+        if budget < 100:
+            continue
+        lod = _check_drawn_surface(mesh, budget)
+        holes = _one_sided_edges(lod.faces)
+        assert len(holes) == 0, f"{name} at {budget} faces: {len(holes)} one-sided edges"
+
+
+@pytest.mark.parametrize("name", ["stanford-bunny.obj", "ogre.obj"])
+def test_an_open_mesh_keeps_its_own_boundary_and_no_new_hole(name):
+    mesh = Mesh.load(MESHES / name)
+    loops = _boundary_loops(mesh.faces)
+    assert loops > 0  # open, by the same count (the bunny's holes at its base, the ogre's cuts)
+    for budget in (mesh.n_faces // 40, mesh.n_faces // 12, mesh.n_faces // 4):
+        lod = _check_drawn_surface(mesh, budget)
+        assert _boundary_loops(lod.faces) <= loops, f"{name} at {budget} faces: a hole the model does not have"
+
+
+def test_a_sheet_keeps_its_one_rim():
+    # a flat 120 x 120 grid: one boundary loop, its square rim; the LOD keeps exactly that one
+    V, F, _, _ = grid(120, 120)
+    mesh = Mesh(V, F)
+    assert _boundary_loops(F) == 1
+    for budget in (800, 4000, 12000):
+        lod = _check_drawn_surface(mesh, budget)
+        assert _boundary_loops(lod.faces) == 1
+        rim = np.unique(_one_sided_edges(lod.faces))
+        P = V[lod.vertices[rim]]
+        # a rim vertex stands for a grid cell on the square's edge, so it lies within a cell of it;
+        # f faces over a flat unit square mean cells of side about sqrt(2 / f) (two faces a cell)
+        cell = np.sqrt(2.0 / len(lod.faces))
+        to_edge = np.minimum(np.minimum(P[:, 0], 1 - P[:, 0]), np.minimum(P[:, 1], 1 - P[:, 1]))
+        assert to_edge.max() < 1.5 * cell
