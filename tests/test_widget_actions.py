@@ -150,3 +150,83 @@ def test_deformer_panel_actions(editor):
     assert ed.rig.names == ["d"] and ed.active == "d"
     ed.undo()
     assert ed.rig.names == ["d", "jaw"]
+
+
+def _near(ed, centre: np.ndarray, radius: float) -> set[int]:
+    """Vertices of the flat square within ``radius`` of ``centre`` (on a plane the surface distance is
+    the straight one)."""
+    return set(np.flatnonzero(np.linalg.norm(ed.mesh.vertices - centre, axis=1) <= radius).tolist())
+
+
+def test_paint_at_from_code_paints_the_brush_disk(editor):
+    ed = editor
+    c = ed.mesh.vertices[220]
+    ed.radius.value = 0.25  # between the rings at 0.224 and 0.283: no vertex on the rim
+    ed.paint_at(c)
+    assert set(ed.rig["d"].focal.tolist()) == _near(ed, c, 0.25)
+    ed.target = "falloff"
+    ed.paint_at(c + [0.5, 0.0, 0.0])
+    ring = _near(ed, c + [0.5, 0.0, 0.0], 0.25)
+    assert set(ed.rig["d"].falloff.tolist()) == ring - _near(ed, c, 0.25)  # the focal region is kept
+    ed.target = "erase"
+    ed.paint_at(c)
+    assert len(ed.rig["d"].focal) == 0
+    assert len(ed.rig.history) == 3  # a dab from code is one undo step
+
+
+def test_box_and_lasso_from_code(editor):
+    ed = editor
+    c = ed.mesh.vertices[220]
+    ed.select_primitive("box", c, 0.15)  # half size 0.15: the 3 x 3 vertices round the centre
+    block = {220 + dr * 21 + dc for dr in (-1, 0, 1) for dc in (-1, 0, 1)}
+    assert set(ed.rig["d"].focal.tolist()) == block and ed.rig.history[-1] == "box selection"
+    ed.clear()
+    # a lasso round the world square |x|, |y| <= 0.25 about vertex 220's neighbour: a projection
+    # keeps straight lines, so exactly the vertices inside the square are inside its image
+    c2 = ed.mesh.vertices[222]
+    square = c2 + np.array([[-0.25, -0.25, 0.0], [0.25, -0.25, 0.0], [0.25, 0.25, 0.0], [-0.25, 0.25, 0.0]])
+    ed.op = "add"
+    ed.select_lasso(ndc_of(ed, square))
+    inside = np.all(np.abs(ed.mesh.vertices - c2)[:, :2] <= 0.25, axis=1)
+    assert set(ed.rig["d"].focal.tolist()) == set(np.flatnonzero(inside).tolist()) and inside.sum() == 25
+    assert ed.rig.history[-1] == "lasso selection"
+
+
+def test_deformer_actions_refuse_bad_names_and_keep_the_editor_usable(editor):
+    ed = editor
+    assert ed.add_deformer("jaw") == "jaw" and ed.active == "jaw"
+    ed.select_deformer("nose")  # no such deformer: shown, the active one stays
+    assert ed.active == "jaw" and "nose" in ed.status.value
+    ed.select_deformer("d")
+    assert ed.active == "d" and ed.panel.name.value == "d"
+    ed.remove_deformer("jaw")
+    assert ed.rig.names == ["d"] and ed.active == "d"
+
+
+def test_mirror_deformer_copies_the_regions_across_x(editor):
+    ed = editor
+    v = ed.mesh.vertices
+    left = np.flatnonzero((v[:, 0] < -0.45) & (np.abs(v[:, 1]) < 0.25))
+    ed.rig.set_regions("d", focal=left)
+    name = ed.mirror_deformer("x")
+    assert ed.active == name and name in ed.rig.names
+    # the mirror image of each vertex, found by its coordinates (x -> -x on the centred square)
+    image = {int(np.argmin(np.linalg.norm(v - [-p[0], p[1], p[2]], axis=1))) for p in v[left]}
+    assert set(ed.rig[name].focal.tolist()) == image
+    assert np.all(v[list(image), 0] > 0.45)
+
+
+def test_control_kinds_and_the_pivot_tool(editor):
+    ed = editor
+    ed.set_control_kind("matrix")
+    assert ed.rig["d"].control.kind == "matrix"
+    corners = ndc_of(ed, ed.mesh.vertices[[0, 20, 420, 440]])
+    assert ed.place_pivot(corners.max(axis=0) + 0.05) is None  # off the mesh: nothing moves
+    pivot = ed.place_pivot(ndc_of_vertex(ed, 220))
+    # a flat square has no back: the front and back hits are one point, the vertex
+    np.testing.assert_allclose(pivot, ed.mesh.vertices[220], atol=1e-6)
+    np.testing.assert_allclose(ed.rig["d"].control.pivot, pivot)
+    ed.set_control_kind("lattice")
+    assert ed.rig["d"].control.kind == "lattice"
+    ed.place_pivot(ndc_of_vertex(ed, 220))  # a lattice has no pivot: said, not crashed
+    assert "Joint (matrix)" in ed.status.value and ed.rig["d"].control.kind == "lattice"
