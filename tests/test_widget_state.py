@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 from falloff.engine import Mesh
 from falloff.widget import EditorStateError, WeightEditor
+from falloff.widget.state import CHOICES
 
 from .geometry import MESHES
 
@@ -58,3 +59,54 @@ def test_set_symmetry_shows_a_bad_axis_and_leaves_the_button_off():
         assert ed.symmetry == "y" and ed.symmetry_button.description == "Symmetry Y"
     finally:
         ed.close()
+
+
+def test_every_choice_is_taken_and_shown_on_its_buttons(editor):
+    ed = editor
+    buttons = {
+        "mode": ed.mode_buttons,
+        "tool": ed.tool_buttons,
+        "target": ed.target_buttons,
+        "op": ed.op_buttons,
+        "display": ed.display_buttons,
+        "brush": ed.brush_buttons,
+    }
+    assert set(buttons) == set(CHOICES)
+    for trait, values in CHOICES.items():
+        # the toolbar offers exactly the values the state takes: no button the state refuses
+        assert tuple(v for _, v in buttons[trait].options) == values, trait
+        for value in values:
+            setattr(ed, trait, value)
+            assert getattr(ed, trait) == buttons[trait].value == value
+        for value in reversed(values):  # a click sets the trait
+            buttons[trait].value = value
+            assert getattr(ed, trait) == value
+
+
+def test_brush_shares_take_zero_to_one_only(editor, raises):
+    ed = editor
+    for trait, slider in (
+        ("brush_value", ed.value_slider),
+        ("brush_strength", ed.strength_slider),
+        ("brush_softness", ed.softness_slider),
+    ):
+        for share in (0.0, 1.0, 0.3):
+            setattr(ed, trait, share)
+            assert getattr(ed, trait) == slider.value == share, trait
+        for bad in (-0.01, 1.01):
+            with raises(EditorStateError, trait, "[0, 1]"):
+                setattr(ed, trait, bad)
+        assert getattr(ed, trait) == 0.3
+
+
+def test_symmetry_takes_an_axis_in_any_case_or_nothing(editor, raises):
+    ed = editor  # the square is symmetric across x and y
+    ed.symmetry = "Y"
+    assert ed.symmetry == "y"
+    ed.symmetry = ""
+    assert ed.symmetry is None and not ed.symmetry_button.value
+    ed.symmetry = "x"
+    ed.symmetry = None
+    assert ed.symmetry is None
+    with raises(EditorStateError, "symmetry", "'x', 'y' or 'z'"):
+        ed.symmetry = "xy"
