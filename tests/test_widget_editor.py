@@ -2,7 +2,7 @@
 
 The editor's rooms have their own files: test_widget_gestures.py, test_widget_actions.py,
 test_widget_view.py, test_widget_redraw.py, test_widget_pose.py, test_widget_keys.py,
-test_widget_state.py."""
+test_widget_state.py, test_widget_layout.py, test_widget_panel.py, test_widget_netview.py."""
 
 from __future__ import annotations
 
