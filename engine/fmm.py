@@ -47,7 +47,8 @@ __all__ = ["FALLOFF", "FOCAL", "UNAFFECTED", "EdgeMarcher", "Marcher", "incidenc
 class _Workspace:
     """Per-query work arrays, reset after each query in O(touched)."""
 
-    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "line", "state", "target", "code")
+    __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "line", "state", "target", "code",
+                 "sec_f", "sec_i")
 
     def __init__(self, n: int) -> None:
         self.dist = np.full(n, np.inf)
@@ -65,6 +66,10 @@ class _Workspace:
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
+        # A second feature per vertex, from another source (march.py's "second feature"):
+        # (distance, off, ra, pa, rb, pb) and (sid, fan, line); reset when a vertex is reached.
+        self.sec_f = np.zeros((n, 6))
+        self.sec_i = np.zeros((n, 3), dtype=np.int64)
 
 
 #: Region codes for ``blocked``: a front never enters the interior of its own source region.
@@ -134,7 +139,7 @@ class Marcher:
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
             ws.pb, ws.wv, ws.ex, ws.near, ws.line, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips,
-            self._xyz, *self._fs, *self._le,
+            self._xyz, *self._fs, *self._le, ws.sec_f, ws.sec_i,
         )
 
     def _take(self) -> _Workspace:
