@@ -249,3 +249,27 @@ def test_flat_meshes_any_source_set_is_never_shorter_than_the_straight_line(kind
     surface = distance_field(mesh, src, "surface")
     space = distance_field(mesh, src, "space")
     assert np.all(surface >= space - 1e-7 * mesh.scale), float(np.min(surface - space))
+
+
+def test_flat_meshes_where_fronts_meet_the_vertices_past_the_seam_get_their_front():
+    # Where fronts of different features meet, a vertex keeping one feature left vertices past
+    # the seam long when the feature they need reached none of their neighbours: 76 of 15,876
+    # here (0.48%). With a second feature per vertex (docs/DISTANCES.md, step 2) 6 are left;
+    # the straight line is exact on a plane.
+    long_ = total = 0
+    for seed in range(3):
+        V, F = jittered_square(0.05, 0.3, seed)
+        mesh = Mesh(V, F)
+        rng = np.random.default_rng(5)
+        for i in range(12):
+            pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
+            centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
+            inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
+            line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+            src = (pts, line, np.union1d(line, pts))[i % 3]
+            surface = distance_field(mesh, src, "surface")
+            space = distance_field(mesh, src, "space")
+            assert np.all(surface >= space - 1e-7 * mesh.scale)
+            long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
+            total += len(V)
+    assert long_ <= 0.001 * total, f"{long_} of {total} vertices long"

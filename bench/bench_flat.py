@@ -1,0 +1,57 @@
+"""Flat convex meshes: where "surface" is not yet the straight line (issue 11), over random source sets.
+
+    python bench/bench_flat.py
+
+On a plane the geodesic is the straight line, so "space" is the exact answer. For each mesh
+(jittered Delaunay squares, squares with most faces obtuse) 12 random source sets, in turn 4-9
+isolated points, a round painted region's boundary, and both: the vertices more than 1e-6
+relative off the straight line ("long"), those below it ("short"), and the worst relative excess.
+Nothing here is asserted; tests/test_fmm.py holds what is exact.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+
+def main() -> str:
+    from falloff.engine import Mesh, distance_field
+    from falloff.engine.regions import boundary_mask
+
+    from tests.geometry import jittered_square, obtuse_flat
+
+    meshes = [("94%-obtuse square, obtuse_flat(500, 1)", obtuse_flat(500, 1)),
+              ("obtuse square, obtuse_flat(400, 3)", obtuse_flat(400, 3))]
+    meshes += [(f"jittered square, seed {s}", jittered_square(0.05, 0.3, s)) for s in range(3)]
+    lines = ["| mesh | vertices x sets | long | short | worst long % | worst set: % long |",
+             "|---|---|---|---|---|---|"]
+    for label, (V, F) in meshes:
+        mesh = Mesh(V, F)
+        rng = np.random.default_rng(5)
+        long_ = short = 0
+        worst = frac = 0.0
+        for i in range(12):
+            pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
+            centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
+            inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
+            line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+            src = (pts, line, np.union1d(line, pts))[i % 3]
+            s = distance_field(mesh, src, "surface")
+            p = distance_field(mesh, src, "space")
+            off = np.abs(s - p) > 1e-6 * p + 1e-12
+            long_ += int(off.sum())
+            short += int((s < p - 1e-7 * mesh.scale).sum())
+            pos = p > 0
+            worst = max(worst, float(np.max((s[pos] - p[pos]) / p[pos])))
+            frac = max(frac, float(off.mean()))
+        lines.append(f"| {label} | {len(V):,} x 12 | {long_} | {short} | {100 * worst:.1f} | {100 * frac:.1f} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(main())
