@@ -8,7 +8,9 @@ the cell's mean, so what is drawn at a kept vertex is exactly the model's value 
 ``rgb[lod.vertices]``, deformed positions ``positions[lod.vertices]``. A cell never joins
 vertices of different connected parts (two fingers stay two), a thin part squashed flat into one
 layer of cells loses both its sides (a triangle met twice cancels, counted mod 2), and a face that
-the clustering folded over is turned back: so a closed mesh is drawn closed, with no edge used by
+the clustering folded over is turned back. A sliver left standing upright where kept vertices line
+up (a "wall", whose back a camera sees and two-sided lighting draws dark) has its long edge flipped
+with its neighbour's, which keeps every edge's two faces. So a closed mesh is drawn closed, with no edge used by
 one face only, and an open one keeps its own boundary. The model itself is untouched:
 painting, picking and weights use every vertex.
 """
@@ -22,6 +24,10 @@ import numpy as np
 from .errors import MeshError
 from .mesh import Mesh
 
+#: A face this flat (twice its area over its longest edge squared) is a wall standing on that edge.
+_WALL = 0.05
+#: Rounds of wall flips (a face takes part in one flip a round).
+_WALL_ROUNDS = 3
 #: Grid refinements tried before settling for the last one (each one a few tenths of a second at 655k).
 _TRIES = 5
 
@@ -118,11 +124,87 @@ def _cluster(v: np.ndarray, faces: np.ndarray, parts: np.ndarray, h: float, norm
     cf = cluster[faces]
     keep = (cf[:, 0] != cf[:, 1]) & (cf[:, 1] != cf[:, 2]) & (cf[:, 0] != cf[:, 2])
     cf = _odd_faces(cf[keep], k)
+    for _ in range(_WALL_ROUNDS):
+        cf, flipped = _flip_walls(cf, v[rep], k)
+        if not flipped:
+            break
     tri = v[rep[cf]]
     face_n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     along = np.einsum("ij,ij->i", face_n, normals[rep[cf]].sum(axis=1))
     cf[along < 0] = cf[along < 0][:, ::-1]  # a fold-over sliver, turned back
     return LevelOfDetail(rep.astype(np.int64), cf, len(faces))
+
+
+def _flip_walls(cf: np.ndarray, pos: np.ndarray, k: int) -> tuple[np.ndarray, int]:
+    """Flip the long edge of each wall: a sliver standing across the surface where kept vertices line up.
+
+    Three kept vertices a, b, c nearly on one line (on a sphere: on one great circle) give a face
+    (a, c, b) that stands upright between the chord a-c and the vertex b above it. Its faces are
+    all there (no hole), but a camera sees its back, which two-sided lighting draws dark: a speck.
+    The neighbour (c, a, d) across the long edge and the wall make the quad a-d-c-b; the faces
+    (a, d, b), (d, c, b) have the same edges round it, so the surface stays closed, and both lie
+    along the surface.
+
+    Parameters
+    ----------
+    cf : (f, 3) int64
+        Triangles over cluster indices in ``[0, k)``.
+    pos : (k, 3) float64
+        The clusters' (kept vertices') positions.
+    k : int
+        The number of clusters.
+
+    Returns
+    -------
+    faces : (f, 3) int64
+        The same count of triangles, walls flipped away where the neighbour allows.
+    flipped : int
+        How many walls were flipped.
+    """
+    if len(cf) < 2:
+        return cf, 0
+    tri = pos[cf]
+    # edge j runs from corner j to corner j + 1; its length squared, and the face's doubled area
+    edge = [tri[:, (j + 1) % 3] - tri[:, j] for j in range(3)]
+    e2 = np.stack([np.einsum("ij,ij->i", e, e) for e in edge], axis=1)
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    long_j = np.argmax(e2, axis=1)
+    longest = e2[np.arange(len(cf)), long_j]
+    walls = np.flatnonzero((longest > 0) & (area2 < _WALL * longest))
+    if not len(walls):
+        return cf, 0
+    # directed edge keys: the neighbour across a -> c holds c -> a
+    src = cf.ravel()
+    dst = cf[:, [1, 2, 0]].ravel()
+    key = src * k + dst
+    order = np.argsort(key)
+    sorted_key = key[order]
+    a = cf[walls, long_j[walls]]
+    c = cf[walls, (long_j[walls] + 1) % 3]
+    b = cf[walls, (long_j[walls] + 2) % 3]
+    at = np.searchsorted(sorted_key, c * k + a)
+    at = np.minimum(at, len(sorted_key) - 1)
+    found = sorted_key[at] == c * k + a
+    # the edge must be shared by exactly two faces (the wall and one neighbour)
+    undirected = np.minimum(src, dst) * k + np.maximum(src, dst)
+    u_sorted = np.sort(undirected)
+    ac = np.minimum(a, c) * k + np.maximum(a, c)
+    twice = np.searchsorted(u_sorted, ac, side="right") - np.searchsorted(u_sorted, ac) == 2
+    half = order[at]  # the neighbour's directed edge c -> a: face half // 3, corner half % 3
+    n_face = half // 3
+    d = cf[n_face, (half % 3 + 2) % 3]
+    bd = np.minimum(b, d) * k + np.maximum(b, d)
+    bd_new = np.searchsorted(u_sorted, bd, side="right") == np.searchsorted(u_sorted, bd)
+    ok = found & twice & bd_new & (b != d)
+    w, n_face, a, b, c, d = walls[ok], n_face[ok], a[ok], b[ok], c[ok], d[ok]
+    # a face takes part in one flip a round
+    once = np.bincount(np.r_[w, n_face], minlength=len(cf)) == 1
+    ok = once[w] & once[n_face]
+    w, n_face, a, b, c, d = w[ok], n_face[ok], a[ok], b[ok], c[ok], d[ok]
+    out = cf.copy()
+    out[w] = np.column_stack([a, d, b])
+    out[n_face] = np.column_stack([d, c, b])
+    return out, len(w)
 
 
 def _odd_faces(cf: np.ndarray, k: int) -> np.ndarray:

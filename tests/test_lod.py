@@ -163,3 +163,21 @@ def test_a_sheet_keeps_its_one_rim():
         cell = np.sqrt(2.0 / len(lod.faces))
         to_edge = np.minimum(np.minimum(P[:, 0], 1 - P[:, 0]), np.minimum(P[:, 1], 1 - P[:, 1]))
         assert to_edge.max() < 1.5 * cell
+
+
+@pytest.mark.parametrize("subdivisions", [6, 7])
+def test_no_wall_stands_up_on_a_sphere(subdivisions):
+    # kept vertices on one great circle (an icosphere has many) make a sliver standing upright
+    # between a chord and the vertex above it: no hole, but its back is seen and drawn dark (the
+    # specks on the 655k sphere). A face of a polyhedron inscribed in the unit sphere with cells
+    # this small lies along it: its normal within 60 degrees of the radius through its centre.
+    V, F = icosphere(subdivisions)
+    mesh = Mesh(V, F)
+    for budget in (len(F) // 40, len(F) // 12, len(F) // 4):
+        lod = _check_drawn_surface(mesh, budget)
+        tri = V[lod.vertices][lod.faces]
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        c = tri.mean(axis=1)
+        cos = np.einsum("ij,ij->i", n, c) / (np.linalg.norm(n, axis=1) * np.linalg.norm(c, axis=1))
+        assert np.sum(cos < 0.5) == 0, f"{np.sum(cos < 0.5)} upright faces at {budget}"
+        assert len(_one_sided_edges(lod.faces)) == 0
