@@ -203,6 +203,16 @@ def test_deformer_actions_refuse_bad_names_and_keep_the_editor_usable(editor):
     assert ed.rig.names == ["d"] and ed.active == "d"
 
 
+def test_a_refused_rename_keeps_the_active_deformer(editor):
+    ed = editor
+    ed.add_deformer("jaw")
+    ed.rename_deformer("d")  # another deformer's name: the Rig refuses it
+    assert ed.rig.names == ["d", "jaw"] and "already has a deformer named 'd'" in ed.status.value
+    assert ed.active == "jaw" and ed.panel.name.value == "jaw"
+    ed.rename_deformer("chin")  # a free name: the active deformer follows its new name
+    assert ed.rig.names == ["d", "chin"] and ed.active == "chin"
+
+
 def test_mirror_deformer_copies_the_regions_across_x(editor):
     ed = editor
     v = ed.mesh.vertices

@@ -124,3 +124,10 @@ def test_the_dropdowns_offer_what_the_engine_accepts(rig):
     kinds = {v for _, v in CONTROLS} - {"none"}
     assert kinds == {"matrix", "lattice", "curve", "surface"}
     assert {c.kind for c in (CT.MatrixControl, CT.LatticeControl, CT.CurveControl, CT.SurfaceControl)} == kinds
+
+
+def test_a_long_deformer_list_scrolls_inside_its_box():
+    # ipywidgets 8 has no overflow_y (it is dropped with a warning): the box sets the overflow it has
+    panel = DeformerPanel(Recorder())
+    assert panel.rows.layout.max_height == "168px"
+    assert panel.rows.layout.overflow in ("auto", "hidden auto")

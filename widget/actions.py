@@ -69,7 +69,7 @@ class DeformerActions:
         self.active = new_name  # before the rig reports the change, so the view follows the new name
         with self.lock:
             self._guard(lambda: self.rig.rename(old, new_name))
-        if new_name not in self.rig:
+        if old in self.rig:  # refused (a taken or bad name): keep editing the deformer the user had
             self.active = old
         self._sync_from_rig()
 

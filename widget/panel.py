@@ -39,7 +39,7 @@ class DeformerPanel:
         self.editor = editor
         self._syncing = False
         self._rows_key: tuple | None = None
-        self.rows = W.VBox(layout=W.Layout(max_height="168px", overflow_y="auto", margin="2px 0"))
+        self.rows = W.VBox(layout=W.Layout(max_height="168px", overflow="hidden auto", margin="2px 0"))
         self.rows.add_class("falloff-deformer-list")
         self.add_button = W.Button(
             description="Add", icon="plus", tooltip="Add a deformer", layout=W.Layout(width="72px")
