@@ -121,7 +121,7 @@ class Marcher:
             original, self.flips = np.ones(F.shape, dtype=bool), 0
         self._g = incidences(T, L, original, len(V))
         # the boundary segments a flip took away, to start next to them (engine/seeding.py)
-        lost = FlippedEdges(V, F, T, self._g) if self.flips else FlippedEdges(V, F[:0], T[:0], self._g)
+        lost = FlippedEdges(V, F, T, self._g, L) if self.flips else FlippedEdges(V, F[:0], T[:0], self._g)
         self._fs = lost.starts()
         self._le = lost.ends()
         del F, T, L, original

@@ -272,4 +272,45 @@ def test_flat_meshes_where_fronts_meet_the_vertices_past_the_seam_get_their_fron
             assert np.all(surface >= space - 1e-7 * mesh.scale)
             long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
             total += len(V)
-    assert long_ <= 0.001 * total, f"{long_} of {total} vertices long"
+    assert long_ <= 0.0004 * total, f"{long_} of {total} vertices long"
+
+
+def _round_sets(V: np.ndarray, mesh: Mesh):
+    """bench/bench_flat.py's 12 source sets: 4-9 points, a round region's boundary, both."""
+    rng = np.random.default_rng(5)
+    for i in range(12):
+        pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
+        centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
+        inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
+        line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+        yield (pts, line, np.union1d(line, pts))[i % 3]
+
+
+def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_front():
+    # On this obtuse square, set 4's round boundary has the mesh edge 70-225, which the
+    # intrinsic triangulation flipped away: it crosses intrinsic face (121, 104, 322), which
+    # touches neither end; the other mesh face on it, (70, 225, 322), holds only sources. Vertex
+    # 121 then got 0.0409 from a farther segment, twice its distance 0.0201 to 70-225. Traced
+    # through the faces it crosses, the segment starts every corner of them; on a plane the
+    # straight line is exact. Over all 12 sets 11 of 4,848 vertices were long, now 5.
+    from falloff.engine.intrinsic import delaunay
+
+    V, F = obtuse_flat(400, 3)
+    mesh = Mesh(V, F)
+    T = delaunay(V, F)[0]
+    kept = {tuple(e) for e in np.sort(np.r_[T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]], axis=1)}
+    assert (70, 225) not in kept and {70, 225, 322} <= set(F[(F == 70).any(1) & (F == 225).any(1)].ravel())
+    long_ = total = 0
+    for i, src in enumerate(_round_sets(V, mesh)):
+        surface = distance_field(mesh, src, "surface")
+        space = distance_field(mesh, src, "space")
+        if i == 4:
+            assert {70, 225, 322} <= set(src.tolist()) and 121 not in set(src.tolist())
+            a, b = V[70, :2], V[225, :2]
+            t = np.clip(np.dot(V[121, :2] - a, b - a) / np.dot(b - a, b - a), 0, 1)
+            assert space[121] == pytest.approx(np.linalg.norm(a + t * (b - a) - V[121, :2]), rel=1e-9)
+            assert surface[121] == pytest.approx(space[121], rel=1e-6)
+        assert np.all(surface >= space - 1e-7 * mesh.scale)
+        long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
+        total += len(V)
+    assert long_ <= 0.0012 * total, f"{long_} of {total} vertices long"
