@@ -15,16 +15,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from falloff.engine import Mesh, distance_field
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.geometry import jittered_square, obtuse_flat, round_source_sets  # noqa: E402  (the repo root, above)
 
 
 def main() -> str:
-    from falloff.engine import Mesh, distance_field
-    from falloff.engine.regions import boundary_mask
-
-    from tests.geometry import jittered_square, obtuse_flat
-
     meshes = [("94%-obtuse square, obtuse_flat(500, 1)", obtuse_flat(500, 1)),
               ("obtuse square, obtuse_flat(400, 3)", obtuse_flat(400, 3))]
     meshes += [(f"jittered square, seed {s}", jittered_square(0.05, 0.3, s)) for s in range(3)]
@@ -32,15 +29,9 @@ def main() -> str:
              "|---|---|---|---|---|---|"]
     for label, (V, F) in meshes:
         mesh = Mesh(V, F)
-        rng = np.random.default_rng(5)
         long_ = short = 0
         worst = frac = 0.0
-        for i in range(12):
-            pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
-            centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
-            inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
-            line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
-            src = (pts, line, np.union1d(line, pts))[i % 3]
+        for src in round_source_sets(V, mesh):
             s = distance_field(mesh, src, "surface")
             p = distance_field(mesh, src, "space")
             off = np.abs(s - p) > 1e-6 * p + 1e-12

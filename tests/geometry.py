@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+from falloff.engine.regions import boundary_mask
 from scipy.spatial import ConvexHull, Delaunay
 
 #: The repository's own copies of the real test meshes (credits in data/meshes/README.md).
@@ -219,3 +220,24 @@ def obtuse_fraction(V: np.ndarray, F: np.ndarray) -> float:
     s = np.sort(np.c_[la, lb, lc], axis=1)
     return float(np.mean(s[:, 2] > s[:, 0] + s[:, 1]))
 
+
+def round_source_sets(V: np.ndarray, mesh, n_sets: int = 12, seed: int = 5):
+    """Random source sets on a flat square mesh, in turn 4-9 isolated points, a round painted
+    region's boundary, and both (tests/test_fmm.py and bench/bench_flat.py use the same sets).
+
+    Parameters
+    ----------
+    V : (n, 3) float array, the mesh's vertices (the square in x, y).
+    mesh : the :class:`falloff.engine.Mesh` of ``V``.
+
+    Yields
+    ------
+    (k,) int array of source vertex indices, one set at a time.
+    """
+    rng = np.random.default_rng(seed)
+    for i in range(n_sets):
+        pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
+        centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
+        inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
+        line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+        yield (pts, line, np.union1d(line, pts))[i % 3]

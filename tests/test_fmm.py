@@ -13,7 +13,16 @@ from falloff.engine.regions import boundary_mask
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from .geometry import MESHES, great_circle, grid, jittered_square, obtuse_flat, obtuse_fraction, twisted_sphere
+from .geometry import (
+    MESHES,
+    great_circle,
+    grid,
+    jittered_square,
+    obtuse_flat,
+    obtuse_fraction,
+    round_source_sets,
+    twisted_sphere,
+)
 
 REAL = sorted(p.stem for p in MESHES.glob("*.obj"))
 
@@ -260,30 +269,13 @@ def test_flat_meshes_where_fronts_meet_the_vertices_past_the_seam_get_their_fron
     for seed in range(3):
         V, F = jittered_square(0.05, 0.3, seed)
         mesh = Mesh(V, F)
-        rng = np.random.default_rng(5)
-        for i in range(12):
-            pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
-            centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
-            inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
-            line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
-            src = (pts, line, np.union1d(line, pts))[i % 3]
+        for src in round_source_sets(V, mesh):
             surface = distance_field(mesh, src, "surface")
             space = distance_field(mesh, src, "space")
             assert np.all(surface >= space - 1e-7 * mesh.scale)
             long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
             total += len(V)
     assert long_ <= 0.0004 * total, f"{long_} of {total} vertices long"
-
-
-def _round_sets(V: np.ndarray, mesh: Mesh):
-    """bench/bench_flat.py's 12 source sets: 4-9 points, a round region's boundary, both."""
-    rng = np.random.default_rng(5)
-    for i in range(12):
-        pts = rng.choice(mesh.n_vertices, rng.integers(4, 10), replace=False)
-        centre, radius = rng.uniform(0.2, 0.8, 2), rng.uniform(0.08, 0.3)
-        inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
-        line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
-        yield (pts, line, np.union1d(line, pts))[i % 3]
 
 
 def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_front():
@@ -301,7 +293,7 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
     kept = {tuple(e) for e in np.sort(np.r_[T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]], axis=1)}
     assert (70, 225) not in kept and {70, 225, 322} <= set(F[(F == 70).any(1) & (F == 225).any(1)].ravel())
     long_ = total = 0
-    for i, src in enumerate(_round_sets(V, mesh)):
+    for i, src in enumerate(round_source_sets(V, mesh)):
         surface = distance_field(mesh, src, "surface")
         space = distance_field(mesh, src, "space")
         if i == 4:
