@@ -76,13 +76,35 @@ class LabPage:
             "() => { const s = window.jupyterapp.shell; if (!s.leftCollapsed) "
             "window.jupyterapp.commands.execute('application:toggle-left-area'); }"
         )
+        self._run_all(timeout)
+
+    def rerun(self, *setup: str, timeout: float = 120.0) -> None:
+        """Run every cell again, as a person does with Run All: a fresh Rig and editor, in the same page.
+
+        Then run ``setup`` in the kernel and wait until the new editor has drawn.
+        """
+        self.page.mouse.move(5, 5)  # no hover or half-made gesture carries over
+        self.run("editor.close()")  # the old editor's worker stops; its view goes with the output
+        self._run_all(timeout, after=self._prompts())
+        for code in setup:
+            self.run(code)
+        self.value("editor.wait(60)", settle=False)
+        self.page.wait_for_timeout(400)  # the first frame of the new viewport is drawn
+
+    def _prompts(self) -> list[str]:
+        return self.page.eval_on_selector_all(
+            ".jp-CodeCell .jp-InputPrompt", "els => els.map(e => e.textContent.trim())"
+        )
+
+    def _run_all(self, timeout: float, after: list[str] | None = None) -> None:
+        """Run all cells; wait until every prompt shows a new execution count (not ``after``'s)."""
+        p = self.page
         p.evaluate("() => window.jupyterapp.commands.execute('notebook:run-all-cells')")
         deadline = time.monotonic() + timeout
         while True:
-            prompts = p.eval_on_selector_all(
-                ".jp-CodeCell .jp-InputPrompt", "els => els.map(e => e.textContent.trim())"
-            )
-            if prompts and all(t.startswith("[") and t[1:-2].strip().isdigit() for t in prompts):
+            prompts = self._prompts()
+            done = prompts and all(t.startswith("[") and t[1:-2].strip().isdigit() for t in prompts)
+            if done and (after is None or all(a != b for a, b in zip(prompts, after, strict=True))):
                 break
             if time.monotonic() > deadline:
                 raise TimeoutError(f"cells did not finish: {prompts}")

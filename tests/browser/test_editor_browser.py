@@ -1,9 +1,11 @@
 """The WeightEditor in a real JupyterLab, driven with the mouse in headless Chromium.
 
-One notebook (homer.obj, a humanoid) is opened and run once; the tests then act on it in order
-as a rigger would: paint a focal stroke, paint a falloff stroke, drag a warp-curve point, switch
-display modes, add a second deformer, undo. Each step checks the Rig in the kernel (masks,
-weights, history) and the canvas (colors counted in a screenshot, kept in test-artifacts/).
+One notebook (homer.obj, a humanoid) is opened once per module; before each test its cells are
+run again (Run All: a fresh Rig and editor in the same page), so every test starts from the
+notebook's own state and makes what it needs itself, as a rigger would: paint a focal stroke,
+paint a falloff stroke, drag a warp-curve point, switch display modes, add a second deformer,
+undo. Each step checks the Rig in the kernel (masks, weights, history) and the canvas (colors
+counted in a screenshot, kept in test-artifacts/).
 """
 
 from __future__ import annotations
@@ -23,11 +25,18 @@ FOCAL_HUE, FALLOFF_HUE = 6.0, 40.0  # widget.colors.FOCAL_RGB / FALLOFF_RGB
 
 
 @pytest.fixture(scope="module")
-def lab_page(lab, browser, artifacts):
+def module_page(lab, browser, artifacts):
     mesh = copy_mesh(lab, "homer.obj")
     write_notebook(lab["root"] / NOTEBOOK, mesh)
     with opened(browser, lab, NOTEBOOK, artifacts, HELPERS) as page:
         yield page
+
+
+@pytest.fixture
+def lab_page(module_page):
+    """The module's page with its notebook run again: a fresh editor, whatever earlier tests did."""
+    module_page.rerun(HELPERS)
+    return module_page
 
 
 # Test-side helpers run in the kernel: where on the canvas a visible vertex is.
@@ -70,6 +79,29 @@ def events(page: LabPage) -> str:
     return " ".join(f"{e}x{n}" if n > 1 else e for e, n in out)
 
 
+FOCAL_STROKE = [(-0.02, 0.42), (0.0, 0.40), (0.02, 0.42), (0.04, 0.40)]  # NDC, across the chest
+FALLOFF_STROKE = [(-0.12, 0.30), (-0.06, 0.28), (0.0, 0.27), (0.06, 0.28), (0.12, 0.30)]
+
+
+def paint(page: LabPage, target: str, ndc_targets) -> tuple[list[int], np.ndarray]:
+    """A brush stroke with the mouse in Paint mode on ``target`` ("Focal" / "Falloff") through the
+    visible vertices nearest ``ndc_targets``; returns their ids and canvas pixels."""
+    page.click_button("falloff-mode", "Paint")
+    page.click_button("falloff-target", target)
+    ids, px = visible_points(page, ndc_targets)
+    page.stroke(px)
+    settle(page)
+    return ids, px
+
+
+def paint_regions(page: LabPage) -> None:
+    """The focal and falloff strokes of the tests below, painted with the mouse (two undo steps)."""
+    paint(page, "Focal", FOCAL_STROKE)
+    paint(page, "Falloff", FALLOFF_STROKE)
+    st = page.value("[len(editor.rig[0].focal), len(editor.rig[0].falloff), editor.rig.history]")
+    assert st[0] > 10 and st[1] > 10 and st[2] == ["brush stroke", "brush stroke"], (st, events(page))
+
+
 def test_editor_shows_the_mesh(lab_page):
     img = lab_page.snap("01-initial")
     lab_page.snap_page("01-initial-editor")
@@ -109,11 +141,7 @@ def test_orbit_drag_never_paints_and_reset_view(lab_page):
 def test_paint_focal_stroke(lab_page):
     p = lab_page
     before = p.snap("02-before-focal")
-    p.click_button("falloff-mode", "Paint")
-    p.click_button("falloff-target", "Focal")
-    ids, px = visible_points(p, [(-0.02, 0.42), (0.0, 0.40), (0.02, 0.42), (0.04, 0.40)])
-    p.stroke(px)
-    settle(p)
+    ids, _ = paint(p, "Focal", FOCAL_STROKE)
     st = p.value(
         "dict(focal=editor.rig[0].focal.tolist(), history=editor.rig.history, err=editor.last_error,"
         " w=editor.rig.deformer_weights(0).tolist())"
@@ -132,11 +160,10 @@ def test_paint_focal_stroke(lab_page):
 
 def test_paint_falloff_stroke(lab_page):
     p = lab_page
+    paint(p, "Focal", FOCAL_STROKE)
+    p.page.mouse.move(5, 5)
     before = p.snap("03-before-falloff")
-    p.click_button("falloff-target", "Falloff")
-    ids, px = visible_points(p, [(-0.12, 0.30), (-0.06, 0.28), (0.0, 0.27), (0.06, 0.28), (0.12, 0.30)])
-    p.stroke(px)
-    settle(p)
+    ids, px = paint(p, "Falloff", FALLOFF_STROKE)
     st = p.value(
         "dict(focal=len(editor.rig[0].focal), falloff=editor.rig[0].falloff.tolist(),"
         " history=editor.rig.history, w=editor.rig.deformer_weights(0).tolist())"
@@ -163,6 +190,8 @@ def test_paint_falloff_stroke(lab_page):
 
 def test_weights_display(lab_page):
     p = lab_page
+    paint_regions(p)
+    p.page.mouse.move(5, 5)
     before = p.snap("04-before-weights")
     p.click_button("falloff-display", "Weights")
     settle(p)
@@ -176,6 +205,9 @@ def test_weights_display(lab_page):
 
 def test_drag_warp_curve_point(lab_page):
     p = lab_page
+    paint_regions(p)
+    p.page.mouse.move(5, 5)
+    p.click_button("falloff-display", "Weights")  # the weights show the warp's change
     p.click_button("falloff-warp-preset", "Custom")
     settle(p)
     before_w = np.array(p.value("editor.rig.deformer_weights(0).tolist()"))
@@ -204,6 +236,8 @@ def test_drag_warp_curve_point(lab_page):
 
 def test_blend_and_second_deformer(lab_page):
     p = lab_page
+    paint_regions(p)
+    p.page.mouse.move(5, 5)
     p.click_button("falloff-display", "Blend")
     settle(p)
     one = p.snap("06-blend-one")
@@ -235,8 +269,13 @@ def test_blend_and_second_deformer(lab_page):
 
 def test_deformed_display_moves_the_mesh(lab_page):
     p = lab_page
+    paint_regions(p)
+    p.page.mouse.move(5, 5)
+    p.click(".falloff-add-deformer")  # a second deformer, then back to the painted one by its name
+    settle(p)
     p.page.locator(".falloff-deformer-name", has_text="deformer1").first.click()
     settle(p)
+    assert p.value("editor.active") == "deformer1"
     p.click_button("falloff-display", "Deformed")
     selects = p.page.locator(".falloff-deformers select")
     selects.nth(1).select_option(label="Joint (matrix)")
@@ -272,6 +311,8 @@ def _hue(hex_color: str) -> float:
 def test_marquee_and_lasso_select_visible_vertices(lab_page):
     p = lab_page
     p.click_button("falloff-display", "Regions")
+    p.click(".falloff-add-deformer")
+    settle(p)
     p.page.locator(".falloff-deformer-name", has_text="deformer2").first.click()
     p.click_button("falloff-tool", "Marquee")
     p.click_button("falloff-target", "Focal")

@@ -1,6 +1,7 @@
 """The WeightEditor on a NURBS surface in a real JupyterLab, driven with the mouse in headless Chromium.
 
-A notebook builds a bumpy bicubic patch (10 x 10 control points) and shows the editor. The tests
+A notebook builds a bumpy bicubic patch (10 x 10 control points) and shows the editor; it is run
+again before each test (Run All: a fresh editor in the same page). The tests
 paint control points with a brush stroke, select CVs with a marquee, hover a CV for its readout,
 and pose the deformer in the Deformed display; each step checks the Rig in the kernel and the
 canvas (screenshots in test-artifacts/).
@@ -43,10 +44,18 @@ def _cv_px(cvs, where="greville"):
 
 
 @pytest.fixture(scope="module")
-def lab_page(lab, browser, artifacts):
+def module_page(lab, browser, artifacts):
     write_cells(lab["root"] / NOTEBOOK, SETUP, markdown="# Weight editor on a NURBS patch")
     with opened(browser, lab, NOTEBOOK, artifacts, HELPERS) as page:
         yield page
+
+
+@pytest.fixture
+def lab_page(module_page):
+    """The module's page with its notebook run again (a fresh patch, Rig and editor): each test makes
+    the state it needs itself."""
+    module_page.rerun(HELPERS)
+    return module_page
 
 
 def px(page: LabPage, cvs, where="greville") -> np.ndarray:
@@ -117,7 +126,9 @@ def test_hover_reads_out_a_cv(lab_page):
 
 def test_deformed_display_shows_the_posed_surface(lab_page):
     p = lab_page
-    p.run(
+    p.run(  # a focal row of CVs inside a falloff ring, posed on a joint from code
+        "editor.rig.set_regions(editor.active, focal=[43, 44, 45, 46, 47],"
+        " falloff=[i * 10 + j for i in range(2, 9) for j in range(2, 9) if i != 4])\n"
         "from falloff.engine.controls import MatrixControl\n"
         "editor.rig.set_control(editor.active, MatrixControl(pivot=(0, 0, 0)).translate((0, 0, 0.5)))"
     )

@@ -1,7 +1,9 @@
 """Issue 12 in a real JupyterLab: the editor as a rigger expects it, driven with the mouse and keys.
 
-One notebook (homer, a symmetric character) is run once; the tests act on it in order. Each checks
-the Rig in the kernel and the canvas pixels (screenshots in test-artifacts/browser/, prefix 2x-).
+One notebook (homer, a symmetric character) is opened once per module and run again before each
+test (Run All: a fresh Rig and editor in the same page), so each test sets up what it needs itself.
+Each checks the Rig in the kernel and the canvas pixels (screenshots in test-artifacts/browser/,
+prefix 2x-).
 """
 
 from __future__ import annotations
@@ -42,11 +44,32 @@ NECK = _np.flatnonzero((_v[:, 1] <= _top - 0.17) & (_v[:, 1] > _top - 0.27))
 
 
 @pytest.fixture(scope="module")
-def page(lab, browser, artifacts):
+def module_page(lab, browser, artifacts):
     mesh = copy_mesh(lab, "homer.obj")
     write_notebook(lab["root"] / NOTEBOOK, mesh, width=560, height=460)
     with opened(browser, lab, NOTEBOOK, artifacts, HELPERS, SHOWN) as p:
         yield p
+
+
+@pytest.fixture
+def page(module_page):
+    """The module's page with its notebook run again: a fresh editor, whatever earlier tests did."""
+    module_page.rerun(HELPERS, SHOWN)
+    return module_page
+
+
+def paint_focal_patch(p: LabPage, ndc) -> int:
+    """Paint a focal patch with the mouse (Paint mode, Focal) on the visible vertex nearest ``ndc``;
+    returns that vertex, which the stroke covers."""
+    p.click_button("falloff-mode", "Paint")
+    p.click_button("falloff-target", "Focal")
+    ids, px = visible_points(p, [ndc])
+    p.stroke(np.array([px[0], px[0] + [12, 0]]))
+    settle(p)
+    st = p.value("[editor.rig[0].focal.tolist(), editor.rig.history[-1]]")
+    assert ids[0] in st[0] and len(st[0]) > 5 and st[1] == "brush stroke", st
+    p.page.mouse.move(5, 5)
+    return ids[0]
 
 
 def box_of(p: LabPage, selector: str) -> dict:
@@ -408,8 +431,9 @@ def test_deformed_display_paints_what_is_shown(page):
 # ---------------------------------------------------------------------------------- symmetry, weight brushes
 def test_symmetry_stroke_paints_both_sides(page):
     p = page
-    p.run("editor.rig.set_control(0, None); editor.rig.remove('deformer2'); editor.select_deformer('deformer1')")
-    p.run("editor.rig.set_regions(0, focal=None, falloff=None); editor.rig.clear_history()")
+    assert p.value("[editor.rig.names, len(editor.rig[0].focal), editor.rig.history]") == [["deformer1"], 0, []]
+    p.click_button("falloff-mode", "Paint")
+    p.click_button("falloff-target", "Focal")
     p.click_button("falloff-display", "Regions")
     p.click(".falloff-symmetry")
     settle(p)
@@ -443,6 +467,7 @@ def test_symmetry_stroke_paints_both_sides(page):
 
 def test_weight_brush_stroke_corrects_and_marks(page):
     p = page
+    target = paint_focal_patch(p, (-0.15, 0.1))
     p.run(
         "_f = _P.region_mask(editor.rig, 0, 'focal')\n"
         "editor.rig.set_regions(0, falloff=_P.S.grow(editor.mesh, _f, 6) & ~_f)"
@@ -451,14 +476,14 @@ def test_weight_brush_stroke_corrects_and_marks(page):
     p.click_button("falloff-brush", "Value")
     settle(p)
     p.run("editor.brush_value = 0.0; editor.brush_strength = 1.0; editor.radius.value = 0.03")
-    focal = p.value("editor.rig[0].focal.tolist()")
-    (xy,) = p.value(f"_shown_px([{focal[len(focal) // 2]}])")
+    assert p.value(f"float(editor.rig.deformer_weights(0)[{target}])") == 1.0  # focal: W = 1 before
+    (xy,) = p.value(f"_shown_px([{target}])")
     before = p.snap("28-before-weight-brush")
     p.stroke(np.array([xy, np.asarray(xy) + [4, 2]]))
     settle(p)
     st = p.value(
         "dict(h=editor.rig.history[-1], n=int(_P.corrected_mask(editor.rig[0], editor.mesh.n_vertices).sum()),"
-        f" w=float(editor.rig.deformer_weights(0)[{focal[len(focal) // 2]}]))"
+        f" w=float(editor.rig.deformer_weights(0)[{target}]))"
     )
     assert st["h"] == "brush stroke" and st["n"] > 4 and st["w"] < 0.5, st
     p.page.mouse.move(5, 5)
@@ -474,6 +499,12 @@ def test_weight_brush_stroke_corrects_and_marks(page):
 def test_keys_over_the_viewport_never_reach_command_mode(page):
     p = page
     pg = p.page
+    paint_focal_patch(p, (0.0, 0.3))  # a region to see and an undo step to take
+    p.click(".falloff-symmetry")
+    settle(p)
+    assert p.value("editor.symmetry") == "x"
+    p.click_button("falloff-display", "Weights")  # the "1" key below must bring the regions back
+    settle(p)
     # command mode: click the notebook beside the cells, then point at the viewport (no click)
     pg.locator(".jp-Cell").first.locator(".jp-InputPrompt").first.click()
     pg.keyboard.press("Escape")
