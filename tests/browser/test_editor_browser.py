@@ -314,6 +314,7 @@ def test_marquee_and_lasso_select_visible_vertices(lab_page):
     p.click(".falloff-add-deformer")
     settle(p)
     p.page.locator(".falloff-deformer-name", has_text="deformer2").first.click()
+    p.click_button("falloff-mode", "Paint")  # in Orbit mode a drag turns the camera
     p.click_button("falloff-tool", "Marquee")
     p.click_button("falloff-target", "Focal")
     p.click_button("falloff-op", "Add")

@@ -94,6 +94,7 @@ def test_brush_stroke_paints_control_points(lab_page):
 def test_marquee_selects_control_points(lab_page):
     p = lab_page
     before = p.snap("nurbs-03-before")
+    p.click_button("falloff-mode", "Paint")  # in Orbit mode a drag turns the camera
     p.click_button("falloff-tool", "Marquee")
     p.click_button("falloff-target", "Falloff")
     ring = [i * 10 + j for i in range(2, 9) for j in range(2, 9)]

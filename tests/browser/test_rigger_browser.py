@@ -78,6 +78,14 @@ def box_of(p: LabPage, selector: str) -> dict:
     return el.bounding_box()
 
 
+def status_offset(p: LabPage) -> float:
+    """How far below the editor's top the status line sits (in CSS pixels; a page scroll cancels out)."""
+    return p.page.evaluate(
+        "() => { const ed = document.querySelector('.falloff-editor');"
+        " return ed.querySelector('.falloff-status').getBoundingClientRect().top - ed.getBoundingClientRect().top; }"
+    )
+
+
 def hover(p: LabPage, canvas_px) -> None:
     ((x, y),) = p.to_page([canvas_px])
     p.page.mouse.move(x, y, steps=3)
@@ -156,12 +164,12 @@ def test_viewport_resizes_with_the_grip(page):
 
 def test_readout_does_not_reflow_and_the_curve_end_is_free(page):
     p = page
-    y0 = box_of(p, ".falloff-status")["y"]
+    y0 = status_offset(p)
     _, px = visible_points(p, [(0.0, 0.3)])
     hover(p, px[0])
     settle(p)
     assert "D_focal" in p.page.locator(".falloff-readout").first.inner_text()
-    assert abs(box_of(p, ".falloff-status")["y"] - y0) < 1, "the hover readout moved the page"
+    assert abs(status_offset(p) - y0) < 1, "the hover readout moved the page"
     p.page.mouse.move(5, 5)
     # every curve point is grabbable: the last one, (1, 1), is on top where it is drawn
     dots = p.page.locator(".falloff-curve path.dot")
