@@ -216,6 +216,7 @@ def test_radius_units_hover_highlight_and_undo_note(page):
 # ---------------------------------------------------------------------------------- defect 2
 def test_locked_deformer_stroke_says_so(page):
     p = page
+    p.click_button("falloff-mode", "Paint")  # a stroke, not an orbit drag
     ids, px = visible_points(p, [(-0.1, -0.1)])
     hover(p, px[0])
     settle(p)
