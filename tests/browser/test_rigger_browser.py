@@ -144,7 +144,10 @@ def test_layout_fits_a_laptop_beside_the_side_bar(page):
 def test_viewport_resizes_with_the_grip(page):
     p = page
     before = p.snap("20-before-resize")
-    g = box_of(p, ".falloff-grip")
+    # the grip in the middle of the window, as a person scrolls it: a drag from the window's bottom
+    # edge leaves the page at once (mouseleave ends the resize)
+    p.page.locator(".falloff-grip").first.evaluate("e => e.scrollIntoView({block: 'center'})")
+    g = p.page.locator(".falloff-grip").first.bounding_box()
     start = (g["x"] + 10, g["y"] + g["height"] / 2)
     m = p.page.mouse
     m.move(*start)
