@@ -72,6 +72,19 @@ def test_a_drag_event_moves_the_point_before_the_xy_sync():
     assert len(calls) == n
 
 
+def test_a_late_xy_sync_never_undoes_the_push_of_the_dragged_point():
+    ed = WarpCurveEditor()
+    ed.set_preset("custom")  # y = 0, 0.1, 0.5, 0.9, 1
+    ed.drag_point(3, 0.75, 0.2)  # a drag step: point 3 pushes points 1 and 2 down to 0.2
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.1, 0.2, 0.2, 1])
+    # the browser's x/y sync of a later step still shows point 2 where it was before the push
+    with ed.handles.hold_sync():
+        ed.handles.x, ed.handles.y = ed.points[:, 0], [0, 0.1, 0.5, 0.15, 1]
+    # point 3 is the one being dragged: it goes to 0.15 and keeps its neighbours below it
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.1, 0.15, 0.15, 1])
+    assert ed.last_touched == 3
+
+
 def test_add_and_remove_points():
     calls, cb = recorder()
     ed = WarpCurveEditor(on_change=cb)

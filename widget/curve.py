@@ -304,8 +304,19 @@ class WarpCurveEditor:
             return
         x = np.asarray(self.handles.x, dtype=np.float64)
         y = np.asarray(self.handles.y, dtype=np.float64)
-        if x.shape == y.shape:
-            self._drag_to(np.c_[x, y])
+        shown = self.handle_points()
+        if x.shape != y.shape or len(x) != len(shown):
+            return
+        synced = np.c_[x, y]
+        t = self.last_touched
+        if t is not None and 0 <= t < len(shown) and np.any(np.abs(synced[t] - shown[t]) > 1e-12):
+            # The sync is a round trip behind the drag events: it still holds the neighbours the
+            # kernel has since pushed. Only the dragged point's position is news.
+            new = shown.copy()
+            new[t] = synced[t]
+            self._drag_to(new)
+        else:
+            self._drag_to(synced)
 
     def _on_drag_event(self, _mark: Any, event: dict) -> None:
         """A drag step: point ``event["index"]`` is at ``event["point"]`` (data coordinates)."""
