@@ -49,7 +49,7 @@ def test_drag_is_live_then_final():
     assert calls and calls[-1][1] is False
     assert calls[-1][0].kind == "custom" and calls[-1][0].points[2, 1] == 0.2
     assert ed.last_touched == 2
-    ed._on_drag_end(ed.handles, {"index": 2})
+    ed.end_drag()
     assert calls[-1][1] is True
     # dragging a point past its neighbour keeps the order
     ed.drag_point(1, 0.9, 0.5)

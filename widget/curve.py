@@ -355,5 +355,9 @@ class WarpCurveEditor:
                 self._syncing = False
         self._emit(False)
 
-    def _on_drag_end(self, _mark: Any, event: dict) -> None:
+    def end_drag(self) -> None:
+        """The mouse was released: report the curve as final (the drag's one undo step)."""
         self._emit(True)
+
+    def _on_drag_end(self, _mark: Any, event: dict) -> None:
+        self.end_drag()

@@ -114,6 +114,11 @@ class Redraw:
         self.viewport.show_hover(mesh.vertices[v])
         self._refresh_readout()
 
+    @property
+    def hovered_vertex(self) -> int | None:
+        """The vertex under the pointer whose numbers the readout shows (None when none is hovered)."""
+        return self._hover_vertex
+
     def _refresh_readout(self) -> None:
         v = self._hover_vertex
         if v is not None and self.active is not None:

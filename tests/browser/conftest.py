@@ -59,7 +59,7 @@ def chromium_path() -> str | None:
     return None  # Playwright's own browser (`playwright install chromium`)
 
 
-def _free_port() -> int:
+def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -155,7 +155,7 @@ def start_lab(base: Path, root: Path, cwd: Path | None = None, env: dict | None 
     labconfig.mkdir(parents=True, exist_ok=True)
     payload = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": False}}
     (labconfig / "default_setting_overrides.json").write_text(json.dumps(payload))
-    port = _free_port()
+    port = free_port()
     cmd = [
         sys.executable,
         "-m",

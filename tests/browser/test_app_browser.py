@@ -22,7 +22,7 @@ import pytest
 from falloff.engine import Mesh, Rig
 from falloff.engine.export import read_gltf_weights, read_npz
 
-from .conftest import _free_port, isolated_env, meshes_dir
+from .conftest import free_port, isolated_env, meshes_dir
 from .labpage import changed_pixels, count_foreground, count_hue
 
 pytestmark = pytest.mark.browser
@@ -38,7 +38,7 @@ def app(tmp_path_factory):
     work = base / "work"
     work.mkdir()
     env = isolated_env(base)
-    port = _free_port()
+    port = free_port()
     cmd = [sys.executable, "-m", "falloff.engine.cli", "app", "--no-browser", "--port", str(port)]
     proc = subprocess.Popen(cmd, cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -252,7 +252,7 @@ def test_the_command_opens_the_browser_on_its_address(tmp_path):
     fake = tmp_path / "fake-browser"
     fake.write_text(f"#!/bin/sh\necho \"$1\" >> {seen}\n")
     fake.chmod(0o755)
-    port = _free_port()
+    port = free_port()
     env = dict(os.environ, BROWSER=str(fake))
     cmd = [sys.executable, "-m", "falloff.engine.cli", "app", str(meshes_dir() / "cow.obj"), "--port", str(port)]
     proc = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

@@ -203,7 +203,7 @@ def test_radius_units_hover_highlight_and_undo_note(page):
     away = p.snap("21-no-hover")
     hover(p, px[0])
     settle(p)
-    st = p.value("[editor._hover_vertex, bool(editor.viewport.hover_marker.visible)]")
+    st = p.value("[editor.hovered_vertex, bool(editor.viewport.hover_marker.visible)]")
     assert st[1] and st[0] is not None
     near = crop(p.snap("21-hover"), px[0])
     assert count_hue(near, HOVER_HUE, 20, min_sat=0.5) > 8 > count_hue(crop(away, px[0]), HOVER_HUE, 20, min_sat=0.5)

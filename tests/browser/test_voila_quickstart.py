@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from .conftest import ROOT, _free_port, copy_mesh, isolated_env, wait_for_port, write_cells
+from .conftest import ROOT, copy_mesh, free_port, isolated_env, wait_for_port, write_cells
 
 pytestmark = pytest.mark.browser
 
@@ -33,7 +33,7 @@ def voila(tmp_path_factory):
     shutil.copy(ROOT / "notebooks" / "01-quickstart.ipynb", root)
     write_notebook(root / "editor_from_path.ipynb", copy_mesh({"root": root}, "homer.obj"))
     env = isolated_env(base)
-    port = _free_port()
+    port = free_port()
     cmd = [sys.executable, "-m", "voila", "--no-browser", f"--port={port}", "--Voila.ip=127.0.0.1"]
     with open(base / "voila.log", "w") as log:
         proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=log, stderr=subprocess.STDOUT)
