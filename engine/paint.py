@@ -362,10 +362,22 @@ def control_pose(control: Any) -> tuple[np.ndarray, np.ndarray]:
     return control_offset(control), np.zeros(3)
 
 
-def pose_control(control: Any, rest: Any, translate: Any, rotate: Any = (0.0, 0.0, 0.0)) -> Any:
+def pose_control(rest: Any, translate: Any, rotate: Any = (0.0, 0.0, 0.0)) -> Any:
     """``rest`` control moved by ``translate`` (and, for a joint, rotated by XYZ Euler degrees).
 
-    Returns a new control; ``rest`` is not changed.
+    Parameters
+    ----------
+    rest : Control
+        The control at rest; not changed.
+    translate : (3,) float
+        Offset in mesh units.
+    rotate : (3,) float
+        Degrees about X, then Y, then Z (a joint only; other controls ignore it).
+
+    Returns
+    -------
+    Control
+        A new control in the pose.
     """
     c = rest.copy()
     if getattr(c, "kind", None) == "matrix":

@@ -48,6 +48,19 @@ def test_a_change_is_saved_after_the_delay(tmp_path):
         saver.close()
 
 
+def test_mark_dirty_saves_a_change_the_rig_does_not_report(tmp_path):
+    rig, path = _rig(), tmp_path / "m.falloff"
+    saver = Autosave(rig, path, delay=0.05, max_delay=0.5)
+    try:
+        assert not saver.dirty
+        saver.mark_dirty()
+        assert saver.dirty
+        assert _wait(lambda: saver.saves == 1)
+        assert path.exists() and Rig.open(path).names == rig.names and not saver.dirty
+    finally:
+        saver.close()
+
+
 def test_a_burst_of_edits_is_one_save(tmp_path):
     rig, path = _rig(), tmp_path / "b.falloff"
     saver = Autosave(rig, path, delay=0.3, max_delay=5.0)

@@ -114,7 +114,7 @@ def test_pose_read_back_matches_the_sliders_order():
         r = rng.uniform([-170, -80, -170], [170, 80, 170])
         j = C.MatrixControl(pivot=[0.2, 0.3, 0.1])
         # what the sliders did: rotate X, then Y, then Z, then translate
-        manual = P.pose_control(j, j, t, r)
+        manual = P.pose_control(j, t, r)
         got_t, got_r = P.control_pose(manual)
         np.testing.assert_allclose(got_t, t, atol=1e-12)
         np.testing.assert_allclose(got_r, r, atol=1e-9)

@@ -35,3 +35,23 @@ def test_coalescer_runs_only_the_latest():
     c.wait(10)
     assert sorted(map(str, ran)) == ["hover", "recompute"]
     c.close()
+
+
+def test_idle_while_nothing_runs_or_waits():
+    c = Coalescer()
+    gate = threading.Event()
+    started = threading.Event()
+    assert c.idle()
+
+    def job():
+        started.set()
+        gate.wait(5)
+
+    c.request(job)
+    assert started.wait(5)
+    assert not c.idle()  # running
+    c.request(lambda: None)
+    assert not c.idle()  # running, and one pending
+    gate.set()
+    assert c.wait(10) and c.idle()
+    c.close()

@@ -82,16 +82,16 @@ def test_default_and_posed_controls(rig):
     row6 = rig.mesh.vertices[rig.row == 6]
     np.testing.assert_allclose(j.position, row6.mean(axis=0), atol=1e-12)
     assert abs(j.position[1] - 6 / 8) < 1e-12
-    moved = tools.pose_control(j, j, [0.0, 0.5, 0.0])
+    moved = tools.pose_control(j, [0.0, 0.5, 0.0])
     np.testing.assert_allclose(moved.deform(np.zeros((1, 3))), [[0.0, 0.5, 0.0]])
     assert j.is_identity()  # the rest control is not changed
-    spun = tools.pose_control(j, j, [0, 0, 0], [0, 0, 90])
+    spun = tools.pose_control(j, [0, 0, 0], [0, 0, 90])
     p = j.position + np.array([1.0, 0, 0])
     np.testing.assert_allclose(spun.deform(p[None]), [j.position + [0, 1.0, 0]], atol=1e-12)
     for kind in ("lattice", "curve", "surface"):
         c = tools.default_control(rig, "d", kind)
         assert c.kind == kind
         np.testing.assert_allclose(
-            tools.pose_control(c, c, [0, 0, 0.1]).deform(c.position[None]) - c.position, [[0, 0, 0.1]], atol=1e-9
+            tools.pose_control(c, [0, 0, 0.1]).deform(c.position[None]) - c.position, [[0, 0, 0.1]], atol=1e-9
         )
     assert tools.default_control(rig, "d", "none") is None

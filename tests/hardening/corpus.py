@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
-from falloff.engine import Deformer, Mesh, Rig, Warp
+from falloff.engine import Deformer, FalloffError, Mesh, Rig, Warp
 from falloff.engine.controls import MatrixControl
 
 from ..geometry import grid
@@ -46,6 +46,23 @@ def controlled_rig() -> Rig:
     rig = Rig(Mesh(v, f))
     rig.add(Deformer("a", focal=[0], falloff=range(1, 15), control=MatrixControl().translate((0, 0, 1))))
     rig.add(Deformer("b", focal=[35], falloff=range(20, 34), warp=Warp.custom([[0, 0], [0.5, 0.2], [1, 1]])))
+    return rig
+
+
+def open_checked(path: str | os.PathLike[str]) -> Rig | None:
+    """Open a project that may be hostile: None when it raises a FalloffError (the one allowed
+    failure), else the rig, after checking that its blended weights are finite and in [0, 1] and
+    its deformed points finite (AssertionError otherwise). The check every fuzzer of project files
+    makes (tests/hardening/test_fuzz.py, fuzz_atheris.py)."""
+    try:
+        rig = Rig.open(path)
+    except FalloffError:
+        return None
+    W = rig.weights()
+    if not (np.isfinite(W).all() and W.min(initial=0) >= 0 and W.max(initial=0) <= 1 + 1e-12):
+        raise AssertionError(f"blended weights outside [0, 1] or not finite: {W.min(initial=0)}..{W.max(initial=0)}")
+    if not np.isfinite(rig.deform()).all():
+        raise AssertionError("deformed points not finite")
     return rig
 
 

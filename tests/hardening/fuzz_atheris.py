@@ -26,6 +26,10 @@ import numpy as np
 with atheris.instrument_imports(include=["falloff"], exclude=["falloff.engine.fmm"]):  # numba compiles fmm
     from falloff.engine import Deformer, FalloffError, Mesh, Rig
 
+# run as a script: the repository root on the path, for the check the pytest fuzzer shares
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+from tests.hardening.corpus import open_checked  # noqa: E402
+
 FORMATS = (".obj", ".ply", ".stl", ".off", ".glb")
 WORK = tempfile.mkdtemp(prefix="falloff-atheris-")
 
@@ -65,14 +69,9 @@ def project_target(data: bytes) -> None:
     path = os.path.join(WORK, "input.falloff")
     with open(path, "wb") as f:
         f.write(data)
-    try:
-        rig = Rig.open(path)
-    except FalloffError:
-        return
-    W = rig.weights()
-    if not (np.isfinite(W).all() and W.min(initial=0) >= 0 and W.max(initial=0) <= 1 + 1e-12):
-        raise AssertionError("bad blended weights")
-    _check(rig.mesh)
+    rig = open_checked(path)
+    if rig is not None:
+        _check(rig.mesh)
 
 
 def _seed(target: str) -> str:

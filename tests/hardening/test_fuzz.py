@@ -29,6 +29,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ..geometry import grid
+from .corpus import open_checked
 
 N = int(os.environ.get("FALLOFF_FUZZ_EXAMPLES", "40"))
 SETTINGS = settings(
@@ -419,10 +420,4 @@ def test_rig_open_on_mutated_project_files_raises_only_falloff_errors(tmp_path_f
             blob = (blob + project_bytes[len(blob) :])[: len(project_bytes)]
     p = tmp_path_factory.mktemp("r") / "fuzz.falloff"
     p.write_bytes(blob)
-    try:
-        rig = Rig.open(p)
-    except FalloffError:
-        return
-    W = rig.weights()
-    assert np.isfinite(W).all() and W.min() >= 0 and W.max() <= 1 + 1e-12
-    assert np.isfinite(rig.deform()).all()
+    open_checked(p)
