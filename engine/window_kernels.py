@@ -11,14 +11,15 @@ source, or a point of the plane wave's front), ``ux, uy`` (the plane wave's dire
 
 Popped from a heap by the least distance it holds, a window is laid across its edge into each
 other face there; the ray through that face's far vertex ``D`` gives ``D`` a distance, and the
-rays on each side of it continue as a child window on that side's edge (Chen and Han 1990). A
-child is dropped when it can only give longer paths than known ones (Xin and Wang 2009, "ICH"):
-longer at every point of its interval than a path through either end of its edge or through the
-face's third vertex, or lying on the far side of a shorter ray through the same corner (one
-angle, one split). Saddle, boundary and flat vertices start windows of their own once their
-distance is final (pseudo-sources). Every window is a real path, and only windows that are
-longer than another real path are dropped, so the distance a vertex ends with is the exact
-polyhedral geodesic distance (to rounding; ties within ``TOL`` relative may be dropped).
+rays on each side of it continue as a child window on that side's edge (Chen and Han 1990). Rays
+are dropped where they can only give longer paths than known ones: a window longer at every
+point than a path through either end of its edge or the face's third vertex (Xin and Wang 2009,
+"ICH"); rays past a shorter ray through the same corner (one angle, one split); and the ends of
+a window where one of the ``SLOTS`` windows remembered on the same edge is shorter (Mitchell,
+Mount and Papadimitriou's trimming, both ways). Saddle and boundary vertices start windows of
+their own once their distance is final (pseudo-sources). Every window is a real path and only
+rays longer than another real path are dropped, so a vertex ends with the exact polyhedral
+geodesic distance (to rounding; ties within ``TOL`` relative may be dropped).
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from numba import njit
 _INF = np.inf
 #: Relative margin by which a window must be longer than another path before it is dropped.
 TOL = 1e-12
-_NCOL = 8
+_NCOL = 9
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -115,17 +116,18 @@ def _hit(kind, sx, sy, ux, uy, b, px, py, qx, qy):
 
 
 @njit(cache=True, nogil=True)
-def _child(F, Lh, g, ia, ib, pa, pb, third, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist):
+def _child(F, Lh, g, ia, ib, pax, pay, pbx, pby, tx, ty, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist, he_e,
+           slots, buf):
     """Build the window on the edge of face ``g`` between its corners ``ia`` and ``ib`` (2-D
-    positions ``pa``, ``pb`` in the parent's frame; ``third`` the remaining corner's position),
+    positions ``pa``, ``pb`` in the parent's frame; ``t`` the remaining corner's position),
     covering the rays whose hits on that edge lie at ``ha``, ``hb`` (distances from ``pa``).
     Returns the new count, or ``n_w`` when the child is empty or useless."""
     k = _edge_of(ia, ib)
     # the child's half-edge runs from corner k to corner k + 1
     if k == ia:
-        px, py, qx, qy = pa[0], pa[1], pb[0], pb[1]
+        px, py, qx, qy = pax, pay, pbx, pby
     else:
-        px, py, qx, qy = pb[0], pb[1], pa[0], pa[1]
+        px, py, qx, qy = pbx, pby, pax, pay
     L = Lh[g, k]
     ex, ey = qx - px, qy - py
     le = np.sqrt(ex * ex + ey * ey)
@@ -156,13 +158,6 @@ def _child(F, Lh, g, ia, ib, pa, pb, third, kind, sx, sy, ux, uy, sigma, ha, hb,
     cuy = ux * nx + uy * ny
     if kind == 0 and csy < 0.0:
         csy = 0.0
-    P = F[g, k]
-    Q = F[g, (k + 1) % 3]
-    R = F[g, (k + 2) % 3]
-    rx = (third[0] - px) * ex + (third[1] - py) * ey
-    ry = abs((third[0] - px) * nx + (third[1] - py) * ny)
-    if _useless(kind, csx, csy, cux, cuy, sigma, lo, hi, L, dist[P], dist[Q], rx, ry, dist[R]):
-        return n_w
     W[n_w, 0] = lo
     W[n_w, 1] = hi
     W[n_w, 2] = csx
@@ -171,8 +166,20 @@ def _child(F, Lh, g, ia, ib, pa, pb, third, kind, sx, sy, ux, uy, sigma, ha, hb,
     W[n_w, 5] = cuy
     W[n_w, 6] = sigma
     W[n_w, 7] = kind
+    W[n_w, 8] = 0.0
     WI[n_w, 0] = g
     WI[n_w, 1] = k
+    e = he_e[3 * g + k]
+    if not trim(F, Lh, W, WI, n_w, slots, e, buf):
+        return n_w
+    P = F[g, k]
+    Q = F[g, (k + 1) % 3]
+    R = F[g, (k + 2) % 3]
+    rx = (tx - px) * ex + (ty - py) * ey
+    ry = abs((tx - px) * nx + (ty - py) * ny)
+    if _useless(kind, csx, csy, cux, cuy, sigma, W[n_w, 0], W[n_w, 1], L, dist[P], dist[Q], rx, ry, dist[R]):
+        return n_w
+    remember(F, Lh, W, WI, n_w, slots, e, buf)
     return n_w + 1
 
 
@@ -208,7 +215,7 @@ def _relax(v, d, dist, state, touched, n_touched, pseudo, heap, found, target):
 
 @njit(cache=True, nogil=True)
 def lay(F, Lh, A, B, L, g, kind, sx, sy, ux, uy, sigma, b0, b1, W, WI, n_w, heap, dist, state, touched,
-        n_touched, pseudo, found, target, sd, spos, corners, n_c):
+        n_touched, pseudo, found, target, sd, spos, corners, n_c, he_e, slots, buf):
     """Lay a window (in the frame of edge A-B, source side ``y > 0``) across into face ``g``.
 
     The ray through ``g``'s far corner ``D`` gives ``D`` a distance; the rays on each side become
@@ -264,14 +271,12 @@ def lay(F, Lh, A, B, L, g, kind, sx, sy, ux, uy, sigma, b0, b1, W, WI, n_w, heap
             sd[c] = dd
             spos[c] = x_here
         touched, n_touched, found = _relax(D, dd, dist, state, touched, n_touched, pseudo, heap, found, target)
-    pa = np.array((0.0, 0.0))
-    pb = np.array((L, 0.0))
-    pd = np.array((xd, -yd))
     W, WI = _grow(W, WI, n_w, 2)
     if left:
         ha = _hit(kind, sx, sy, ux, uy, b0, 0.0, 0.0, xd, -yd)
         hb = lad if lx == xs else _hit(kind, sx, sy, ux, uy, lx, 0.0, 0.0, xd, -yd)
-        m = _child(F, Lh, g, ia, i_d, pa, pd, pb, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist)
+        m = _child(F, Lh, g, ia, i_d, 0.0, 0.0, xd, -yd, L, 0.0, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist,
+                   he_e, slots, buf)
         if m > n_w:
             heapq.heappush(heap, (_least(kind, W[n_w, 2], W[n_w, 3], W[n_w, 4], W[n_w, 5], sigma, W[n_w, 0],
                                          W[n_w, 1]), n_w))
@@ -279,7 +284,8 @@ def lay(F, Lh, A, B, L, g, kind, sx, sy, ux, uy, sigma, b0, b1, W, WI, n_w, heap
     if right:
         ha = 0.0 if rx == xs else _hit(kind, sx, sy, ux, uy, rx, xd, -yd, L, 0.0)
         hb = _hit(kind, sx, sy, ux, uy, b1, xd, -yd, L, 0.0)
-        m = _child(F, Lh, g, i_d, ib, pd, pb, pa, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist)
+        m = _child(F, Lh, g, i_d, ib, xd, -yd, L, 0.0, 0.0, 0.0, kind, sx, sy, ux, uy, sigma, ha, hb, W, WI, n_w, dist,
+                   he_e, slots, buf)
         if m > n_w:
             heapq.heappush(heap, (_least(kind, W[n_w, 2], W[n_w, 3], W[n_w, 4], W[n_w, 5], sigma, W[n_w, 0],
                                          W[n_w, 1]), n_w))
@@ -295,3 +301,200 @@ def apex(Lh, f, k):
     lb = Lh[f, (k + 1) % 3]  # from the edge's end to the apex
     x = (L * L + la * la - lb * lb) / (2.0 * L)
     return x, np.sqrt(max(la * la - x * x, 0.0))
+
+
+# --- windows on the same edge: one window's paths beat another's (Mitchell, Mount and
+# Papadimitriou's interval trimming, kept to a few windows per edge) ---------------------------
+
+#: Windows remembered per edge to trim newcomers against.
+SLOTS = 6
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _canon(F, Lh, W, WI, w):
+    """Window ``w``'s distance along its edge in the edge's own parameter ``t`` (from its
+    lower-numbered end): kind, three parameters (point: centre, height, sigma; plane wave:
+    ``a + b t`` as ``a, b, 0``) and its interval."""
+    f, k = WI[w, 0], WI[w, 1]
+    L = Lh[f, k]
+    flip = F[f, k] > F[f, (k + 1) % 3]
+    kind = np.int64(W[w, 7])
+    b0, b1, sx, sy, ux, uy, sg = W[w, 0], W[w, 1], W[w, 2], W[w, 3], W[w, 4], W[w, 5], W[w, 6]
+    if kind == 0:
+        p0, p1, p2 = (L - sx if flip else sx), abs(sy), sg
+    else:
+        a = sg - sx * ux - sy * uy
+        p0, p1, p2 = (a + ux * L, -ux, 0.0) if flip else (a, ux, 0.0)
+    if flip:
+        return kind, p0, p1, p2, L - b1, L - b0
+    return kind, p0, p1, p2, b0, b1
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _val(kind, p0, p1, p2, t):
+    if kind == 0:
+        return p2 + np.sqrt((t - p0) ** 2 + p1 * p1)
+    return p0 + p1 * t
+
+
+@njit(cache=True, nogil=True)
+def _beaten(kn, n0, n1, n2, ke, e0, e1, e2, lo, hi, eps, out, n_out):
+    """Append to ``out`` the parts of ``[lo, hi]`` where window E is shorter than window N by
+    more than ``eps``. N - E has at most one extremum inside (where the line through the two
+    sources, or along the plane wave's rays, meets the edge): on each side it is monotone."""
+    if not hi > lo:
+        return n_out
+    t0 = np.nan
+    if kn == 0 and ke == 0:
+        if abs(n1 - e1) > 1e-300:
+            t0 = n0 + (e0 - n0) * n1 / (n1 - e1)
+    elif kn == 0 and abs(e1) < 1.0:
+        t0 = n0 + e1 * n1 / np.sqrt(1.0 - e1 * e1)
+    elif ke == 0 and abs(n1) < 1.0:
+        t0 = e0 + n1 * e1 / np.sqrt(1.0 - n1 * n1)
+    if lo < t0 < hi:
+        n_out = _piece(kn, n0, n1, n2, ke, e0, e1, e2, lo, t0, eps, out, n_out, hi - lo)
+        return _piece(kn, n0, n1, n2, ke, e0, e1, e2, t0, hi, eps, out, n_out, hi - lo)
+    return _piece(kn, n0, n1, n2, ke, e0, e1, e2, lo, hi, eps, out, n_out, hi - lo)
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _piece(kn, n0, n1, n2, ke, e0, e1, e2, a, b, eps, out, n_out, width):
+    """``_beaten`` on a part where N - E is monotone."""
+    ha = _val(kn, n0, n1, n2, a) - _val(ke, e0, e1, e2, a) - eps
+    hb = _val(kn, n0, n1, n2, b) - _val(ke, e0, e1, e2, b) - eps
+    if ha > 0.0 and hb > 0.0:
+        out[n_out, 0], out[n_out, 1] = a, b
+        n_out += 1
+    elif ha > 0.0 or hb > 0.0:
+        # the crossing, roughly (a part beaten but not cut only costs time), by regula falsi
+        # (Illinois) on the bracket; keep only the part known to be beaten
+        pos, neg = (a, b) if ha > 0.0 else (b, a)
+        hp, hn = (ha, hb) if ha > 0.0 else (hb, ha)
+        side = 0
+        for _ in range(16):
+            mid = pos + (neg - pos) * hp / (hp - hn)
+            if not (min(pos, neg) < mid < max(pos, neg)):
+                mid = 0.5 * (pos + neg)
+            hm = _val(kn, n0, n1, n2, mid) - _val(ke, e0, e1, e2, mid) - eps
+            if hm > 0.0:
+                pos, hp = mid, hm
+                if side == 1:
+                    hn *= 0.5
+                side = 1
+            else:
+                neg, hn = mid, hm
+                if side == -1:
+                    hp *= 0.5
+                side = -1
+            if abs(pos - neg) <= 1e-7 * width:
+                break
+        if ha > 0.0:
+            out[n_out, 0], out[n_out, 1] = a, pos
+        else:
+            out[n_out, 0], out[n_out, 1] = pos, b
+        n_out += 1
+    return n_out
+
+
+@njit(cache=True, nogil=True)
+def _left_over(out, n_out, lo, hi):
+    """The hull of what the beaten parts ``out[:n_out]`` leave of ``[lo, hi]`` (lo >= hi: none)."""
+    # sort by start (a handful of parts)
+    for i in range(1, n_out):
+        j = i
+        while j > 0 and out[j - 1, 0] > out[j, 0]:
+            out[j - 1, 0], out[j, 0] = out[j, 0], out[j - 1, 0]
+            out[j - 1, 1], out[j, 1] = out[j, 1], out[j - 1, 1]
+            j -= 1
+    a = lo
+    for i in range(n_out):
+        if out[i, 0] <= a and out[i, 1] > a:
+            a = out[i, 1]
+    b = hi
+    for i in range(n_out - 1, -1, -1):
+        if out[i, 1] >= b and out[i, 0] < b:
+            b = out[i, 0]
+    # an end reached from the other side through overlapping parts
+    changed = True
+    while changed:
+        changed = False
+        for i in range(n_out):
+            if out[i, 1] >= b and out[i, 0] < b:
+                b = out[i, 0]
+                changed = True
+            if out[i, 0] <= a and out[i, 1] > a:
+                a = out[i, 1]
+                changed = True
+    return a, b
+
+
+@njit(cache=True, nogil=True)
+def trim(F, Lh, W, WI, w, slots, e, buf):
+    """Cut window ``w`` down to the part of its interval no remembered window on its edge
+    ``e`` beats (the hull of it). Returns False when nothing is left."""
+    kn, n0, n1, n2, lo, hi = _canon(F, Lh, W, WI, w)
+    eps = TOL * _val(kn, n0, n1, n2, lo)
+    n_out = 0
+    for s in range(SLOTS):
+        o = slots[e, s]
+        if o < 0 or o == w:
+            continue
+        ke, e0, e1, e2, c0, c1 = _canon(F, Lh, W, WI, o)
+        n_out = _beaten(kn, n0, n1, n2, ke, e0, e1, e2, max(lo, c0), min(hi, c1), eps, buf, n_out)
+    if n_out == 0:
+        return True
+    a, b = _left_over(buf, n_out, lo, hi)
+    f, k = WI[w, 0], WI[w, 1]
+    L = Lh[f, k]
+    if not b - a > 1e-14 * L:
+        return False
+    if F[f, k] > F[f, (k + 1) % 3]:
+        a, b = L - b, L - a
+    W[w, 0] = max(W[w, 0], a)
+    W[w, 1] = min(W[w, 1], b)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def remember(F, Lh, W, WI, w, slots, e, buf):
+    """Put window ``w`` among edge ``e``'s remembered windows, first cutting the queued ones it
+    beats (a queued window beaten everywhere is marked dead: column 8 set to 2)."""
+    kn, n0, n1, n2, lo, hi = _canon(F, Lh, W, WI, w)
+    free = -1
+    victim = -1
+    shortest = _INF
+    for s in range(SLOTS):
+        o = slots[e, s]
+        if o < 0:
+            if free < 0:
+                free = s
+            continue
+        if W[o, 8] == 0.0:
+            # the queued window o, against w
+            ke, e0, e1, e2, c0, c1 = _canon(F, Lh, W, WI, o)
+            eps = TOL * _val(ke, e0, e1, e2, c0)
+            n_out = _beaten(ke, e0, e1, e2, kn, n0, n1, n2, max(lo, c0), min(hi, c1), eps, buf, 0)
+            if n_out:
+                a, b = _left_over(buf, n_out, c0, c1)
+                f, k = WI[o, 0], WI[o, 1]
+                L = Lh[f, k]
+                if not b - a > 1e-14 * L:
+                    W[o, 8] = 2.0
+                    slots[e, s] = -1
+                    if free < 0:
+                        free = s
+                    continue
+                if F[f, k] > F[f, (k + 1) % 3]:
+                    a, b = L - b, L - a
+                W[o, 0] = max(W[o, 0], a)
+                W[o, 1] = min(W[o, 1], b)
+        width = W[o, 1] - W[o, 0]
+        if width < shortest:
+            shortest = width
+            victim = s
+    if free < 0:
+        if not W[w, 1] - W[w, 0] > shortest:
+            return
+        free = victim
+    slots[e, free] = w

@@ -7,9 +7,11 @@ offsets) and the mesh edges joining two of them that start at zero (the boundary
 segment a source whose rays leave it perpendicular). The algorithm is Chen and Han's window
 propagation with Xin and Wang's improvements ("ICH", 2009): windows in a heap by the least
 distance they hold, each laid across one edge into the next face, dropped once a known vertex
-distance beats them everywhere or a shorter ray through the same corner shadows them; saddle,
-flat and boundary vertices start windows of their own once final. The kernels are in
-:mod:`falloff.engine.window_kernels`; docs/DISTANCES.md compares it with the fast-marching front.
+distance beats them everywhere or a shorter ray through the same corner shadows them, and cut
+where another window on the same edge is shorter (Mitchell, Mount and Papadimitriou's
+trimming); saddle and boundary vertices start windows of their own once final. The kernels are
+in :mod:`falloff.engine.window_kernels`; docs/DISTANCES.md compares it with the fast-marching
+front.
 
 Non-manifold edges lay each window into every other face on the edge; boundary edges stop
 windows; faces with a repeated vertex are skipped; zero-area faces pass rays along their edge
@@ -24,14 +26,14 @@ import threading
 import numpy as np
 from numba import njit
 
-from .window_kernels import _INF, _grow, _least, _useless, apex, lay
+from .window_kernels import _INF, SLOTS, _grow, _least, _useless, apex, lay, remember, trim
 
 __all__ = ["WindowMarcher"]
 
 
 @njit(cache=True, nogil=True)
 def _emit(F, Lh, Fok, code, blocked, vf_ptr, vf, v, d, W, WI, n_w, heap, dist, state, touched, n_touched, pseudo, found,
-          target):
+          target, he_e, slots, buf):
     """Vertex ``v`` (final at ``d``) starts a point window on the far edge of each face round it."""
     W, WI = _grow(W, WI, n_w, vf_ptr[v + 1] - vf_ptr[v])
     for j in range(vf_ptr[v], vf_ptr[v + 1]):
@@ -64,9 +66,14 @@ def _emit(F, Lh, Fok, code, blocked, vf_ptr, vf, v, d, W, WI, n_w, heap, dist, s
         W[n_w, 5] = 0.0
         W[n_w, 6] = d
         W[n_w, 7] = 0.0
+        W[n_w, 8] = 0.0
         WI[n_w, 0] = f
         WI[n_w, 1] = k
-        heapq.heappush(heap, (_least(0, x, y, 0.0, 0.0, d, 0.0, L), n_w))
+        e = he_e[3 * f + k]
+        if not trim(F, Lh, W, WI, n_w, slots, e, buf):
+            continue
+        remember(F, Lh, W, WI, n_w, slots, e, buf)
+        heapq.heappush(heap, (_least(0, x, y, 0.0, 0.0, d, W[n_w, 0], W[n_w, 1]), n_w))
         n_w += 1
     return W, WI, n_w, touched, n_touched, found
 
@@ -103,7 +110,7 @@ def _enterable(F, Fok, g, state, code, blocked):
 
 @njit(cache=True, nogil=True)
 def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he, dist, state, target, n_t,
-              limit, code, blocked, sd, spos):
+              limit, code, blocked, sd, spos, slots):
     """Exact distances from the sources (and the polyline segments, given by one half-edge each).
 
     Returns ``(indices, distances)`` of the vertices whose distance is final, nearest first;
@@ -116,7 +123,8 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
     corners = np.empty(256, dtype=np.int64)
     n_c = 0
     found = 0
-    W = np.empty((1024, 8))
+    W = np.empty((1024, 9))
+    buf = np.empty((2 * SLOTS + 2, 2))
     WI = np.empty((1024, 2), dtype=np.int64)
     n_w = 0
     for s in range(len(src)):
@@ -140,7 +148,7 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
             # a plane wave leaving the segment into g, perpendicular to it
             W, WI, n_w, touched, n_touched, found, corners, n_c = lay(
                 F, Lh, A, B, L, g, 1, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, L, W, WI, n_w, heap, dist, state, touched,
-                n_touched, pseudo, found, target, sd, spos, corners, n_c)
+                n_touched, pseudo, found, target, sd, spos, corners, n_c, he_e, slots, buf)
     max_t = 0.0
     stop = _INF
     while len(heap) > 0:
@@ -163,9 +171,15 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
             state[v] |= 2
             W, WI, n_w, touched, n_touched, found = _emit(
                 F, Lh, Fok, code, blocked, vf_ptr, vf, v, key, W, WI, n_w, heap, dist, state, touched, n_touched,
-                pseudo, found, target)
+                pseudo, found, target, he_e, slots, buf)
+            continue
+        if W[w, 8] != 0.0:
             continue
         f, k = WI[w, 0], WI[w, 1]
+        if not trim(F, Lh, W, WI, w, slots, he_e[3 * f + k], buf):
+            W[w, 8] = 2.0
+            continue
+        W[w, 8] = 1.0
         b0, b1, sx, sy, ux, uy, sigma = W[w, 0], W[w, 1], W[w, 2], W[w, 3], W[w, 4], W[w, 5], W[w, 6]
         kind = np.int64(W[w, 7])
         A = F[f, k]
@@ -188,7 +202,7 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
                 continue
             W, WI, n_w, touched, n_touched, found, corners, n_c = lay(
                 F, Lh, A, B, L, g, kind, sx, sy, ux, uy, sigma, b0, b1, W, WI, n_w, heap, dist, state, touched,
-                n_touched, pseudo, found, target, sd, spos, corners, n_c)
+                n_touched, pseudo, found, target, sd, spos, corners, n_c, he_e, slots, buf)
     for s in range(len(src)):
         state[src[s]] &= ~np.int8(4)
     cut = min(stop, limit)
@@ -205,6 +219,10 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
         state[v] = 0
     for i in range(n_c):
         sd[corners[i]] = _INF
+    for w in range(n_w):
+        e = he_e[3 * WI[w, 0] + WI[w, 1]]
+        for j in range(SLOTS):
+            slots[e, j] = -1
     order = np.argsort(vals[:n_out], kind="mergesort")
     return out[:n_out][order], vals[:n_out][order]
 
@@ -212,9 +230,10 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
 class _Work:
     """Per-query work arrays (reset by the kernel in O(touched))."""
 
-    __slots__ = ("dist", "state", "target", "code", "sd", "spos")
+    __slots__ = ("dist", "state", "target", "code", "sd", "spos", "slots")
 
-    def __init__(self, n: int, m: int) -> None:
+    def __init__(self, n: int, m: int, n_edges: int) -> None:
+        self.slots = np.full((n_edges, SLOTS), -1, dtype=np.int64)
         self.dist = np.full(n, np.inf)
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
@@ -277,7 +296,7 @@ class WindowMarcher:
         pseudo[a[odd]] = True
         pseudo[b[odd]] = True
         self._pseudo = pseudo
-        self._pool: list[_Work] = [_Work(n, m)]
+        self._pool: list[_Work] = [_Work(n, m, len(uniq))]
         self._lock = threading.Lock()
 
     def _segments(self, src: np.ndarray, d0: np.ndarray) -> np.ndarray:
@@ -333,7 +352,7 @@ class WindowMarcher:
         d0 = np.zeros(len(src)) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
         seg = self._segments(src, d0)
         with self._lock:
-            ws = self._pool.pop() if self._pool else _Work(self._n, len(self._F))
+            ws = self._pool.pop() if self._pool else _Work(self._n, len(self._F), len(self._edge_key))
         tg = None
         try:
             n_t = 0
@@ -347,7 +366,7 @@ class WindowMarcher:
             idx, vals = propagate(
                 self._F, self._Lh, self._Fok, self._e_ptr, self._e_he, self._he_e, self._vf_ptr, self._vf,
                 self._pseudo, src, d0, seg, ws.dist, ws.state, ws.target, n_t, float(limit), ws.code,
-                blocked if regions is not None else -1, ws.sd, ws.spos)
+                blocked if regions is not None else -1, ws.sd, ws.spos, ws.slots)
         finally:
             if tg is not None:
                 ws.target[tg] = False
