@@ -44,14 +44,16 @@ def section_field(names) -> str:
         pyg_ms, (ref, _) = timed(lambda g=pyg, v=src32, p=part: g.geodesicDistances(v, p), 3)
         mesh.marcher.field(src)
         fmm_ms, fmm = timed(lambda s=mesh.marcher, v=src: s.field(v), 3)
-        ok = ref > 1e-12
+        # pygeodesic leaves some vertices of ogre's part unreached (inf or huge) where the
+        # exact windows reach them across a non-manifold edge: compared where both are finite
+        ok = np.isfinite(ref) & (ref > 1e-12) & (ref < 1e30) & np.isfinite(ours[part])
         diff = np.abs(ours[part][ok] - ref[ok]) / ref[ok]
         err = np.abs(fmm[part][ok] - ref[ok]) / ref[ok]
-        rows.append([f"{name} ({mesh.n_vertices:,})", ours_ms, pyg_ms, float(diff.max()), fmm_ms,
-                     100 * float(err.mean()), 100 * float(err.max())])
+        rows.append([f"{name} ({mesh.n_vertices:,})", ours_ms, pyg_ms, float(diff.max()), int((~ok).sum()) - 1,
+                     fmm_ms, 100 * float(err.mean()), 100 * float(err.max())])
     return table("1. One field from a point source (ms; relative difference/error against pygeodesic exact)",
-                 ["mesh", "exact windows ms", "pygeodesic exact ms", "max rel diff", "current front ms",
-                  "front mean err %", "front max err %"], rows)
+                 ["mesh", "exact windows ms", "pygeodesic exact ms", "max rel diff", "not compared",
+                  "current front ms", "front mean err %", "front max err %"], rows)
 
 
 def section_edit(smoke: bool) -> str:

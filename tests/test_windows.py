@@ -174,8 +174,8 @@ def test_blocked_region_is_not_entered():
     assert not np.isin(interior, m_idx).any()
 
 
-def test_several_components_non_manifold_edges_and_degenerate_faces():
-    # ogre: 44 parts, non-manifold edges, zero-area faces
+def test_several_components_boundaries_and_degenerate_faces():
+    # ogre: 44 parts, 236 boundary edges, four zero-area faces (non-manifold edges: the fin below)
     mesh = _load("ogre")
     solver = WindowMarcher(mesh.vertices, mesh.faces)
     src = np.array([0])
