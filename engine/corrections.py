@@ -100,7 +100,10 @@ def without(pairs: tuple[np.ndarray, np.ndarray], indices: Any) -> tuple[np.ndar
 
 
 def apply_corrections(
-    out: np.ndarray, offsets: tuple[np.ndarray, np.ndarray], overrides: tuple[np.ndarray, np.ndarray]
+    out: np.ndarray,
+    offsets: tuple[np.ndarray, np.ndarray],
+    overrides: tuple[np.ndarray, np.ndarray],
+    touched: tuple[np.ndarray, ...] | None = None,
 ) -> np.ndarray:
     """Add the offsets, then let the overrides replace, then clamp to [0, 1]; in place.
 
@@ -109,19 +112,30 @@ def apply_corrections(
     out : (n,) float64
         The weights after the warp and the limits; changed in place and returned.
     offsets, overrides : ((m,) int64, (m,) float64)
+    touched : tuple of (k,) int64 arrays, optional
+        The entries that may lie outside [0, 1] before the corrections (the caller wrote only
+        these; every other entry is already in [0, 1]). Given, only they and the corrected
+        entries are clamped, so the cost stays with them; default: all of ``out``.
 
     Returns
     -------
     (n,) float64
         ``out``.
     """
-    i, v = offsets
-    if len(i):
-        out[i] += v
+    oi, v = offsets
+    if len(oi):
+        out[oi] += v
+    if touched is None:
+        i, v = overrides
+        if len(i):
+            out[i] = v
+        np.clip(out, 0.0, 1.0, out=out)
+        return out
+    for idx in (*touched, oi):
+        out[idx] = np.clip(out[idx], 0.0, 1.0)
     i, v = overrides
     if len(i):
-        out[i] = v
-    np.clip(out, 0.0, 1.0, out=out)
+        out[i] = np.clip(v, 0.0, 1.0)
     return out
 
 

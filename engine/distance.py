@@ -169,14 +169,9 @@ def distances_at(
     if not live.any():
         return out
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
-    idx, vals = solver.sparse(sources, None, targets[live], lim, regions, blocked)
-    # Map settled (index, distance) pairs onto the targets; targets never reached stay +inf.
-    if len(idx):
-        order = np.argsort(idx)
-        idx, vals = idx[order], vals[order]
-        pos = np.minimum(np.searchsorted(idx, targets), len(idx) - 1)
-        hit = idx[pos] == targets
-        out[hit] = vals[pos[hit]]
+    if live.all():
+        return solver.at(sources, targets, lim, regions, blocked)
+    out[live] = solver.at(sources, targets[live], lim, regions, blocked)
     return out
 
 

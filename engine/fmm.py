@@ -184,6 +184,37 @@ class Marcher:
             Settled vertices, in the order the front reached them.
         distances : (k,) float64
         """
+        return self._query(sources, initial, targets, limit, regions, blocked, None)
+
+    def at(
+        self,
+        sources: np.ndarray,
+        targets: np.ndarray,
+        limit: float = np.inf,
+        regions: tuple[np.ndarray, np.ndarray] | None = None,
+        blocked: int = -1,
+    ) -> np.ndarray:
+        """Distances from ``sources`` at ``targets`` only: :meth:`sparse` read at the targets.
+
+        The front stops once every target is settled; the distances are read from the work
+        arrays before they are reset, so nothing is sorted or searched afterwards.
+
+        Parameters
+        ----------
+        sources : (s,) int64
+        targets : (t,) int64
+            Sorted unique is cheapest (any order and repeats are accepted).
+        limit, regions, blocked
+            As for :meth:`sparse`.
+
+        Returns
+        -------
+        (t,) float64
+            +inf where the front did not settle a target (beyond ``limit``, blocked, unreachable).
+        """
+        return self._query(sources, None, targets, limit, regions, blocked, np.asarray(targets, dtype=np.int64))
+
+    def _query(self, sources, initial, targets, limit, regions, blocked, at):
         src = np.ascontiguousarray(sources, dtype=np.int64)
         d0 = np.zeros(len(src)) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
         ws = self._take()
@@ -191,7 +222,9 @@ class Marcher:
         try:
             n_t = 0
             if targets is not None and len(targets):
-                tg = np.unique(np.asarray(targets, dtype=np.int64))
+                tg = np.asarray(targets, dtype=np.int64)
+                if len(tg) > 1 and not (tg[1:] > tg[:-1]).all():
+                    tg = np.unique(tg)  # the count must be of distinct targets
                 ws.target[tg] = True
                 n_t = len(tg)
             if regions is not None:
@@ -199,7 +232,8 @@ class Marcher:
                 ws.code[regions[0]] = FOCAL
                 ws.code[regions[1]] = FALLOFF
             idx, _ = self._run(ws, src, d0, n_t, float(limit), blocked if regions is not None else -1)
-            vals = ws.dist[idx].copy()
+            # the vertices not settled were reset to +inf by the march
+            vals = ws.dist[idx if at is None else at]
             # Reset only what this query touched, so the next one starts clean in O(touched).
             ws.dist[idx] = np.inf
             ws.state[idx] = 0
@@ -210,7 +244,7 @@ class Marcher:
                 ws.code[regions[0]] = 0
                 ws.code[regions[1]] = 0
             self._give(ws)
-        return idx.copy(), vals
+        return vals if at is not None else (idx.copy(), vals)
 
     def field(self, sources: np.ndarray, initial: np.ndarray | None = None, limit: float = np.inf) -> np.ndarray:
         """(n,) distances from ``sources`` to every vertex (+inf where unreached)."""

@@ -162,6 +162,27 @@ class GrevilleMarcher:
         ok = np.isfinite(d)
         return cand[ok], d[ok]
 
+    def at(
+        self,
+        sources: np.ndarray,
+        targets: np.ndarray,
+        limit: float = np.inf,
+        regions: tuple[np.ndarray, np.ndarray] | None = None,
+        blocked: int = -1,
+    ) -> np.ndarray:
+        """Distances from source control points at the ``targets`` (t,) (+inf where unreached).
+
+        :meth:`sparse` read at the targets, as the mesh front's ``at``.
+        """
+        targets = np.asarray(targets, dtype=np.int64)
+        idx, vals = self.sparse(sources, None, targets, limit, regions, blocked)
+        out = np.full(len(targets), np.inf)
+        if len(idx):  # idx is sorted (a subset of the sorted unique targets)
+            pos = np.minimum(np.searchsorted(idx, targets), len(idx) - 1)
+            hit = idx[pos] == targets
+            out[hit] = vals[pos[hit]]
+        return out
+
     def field(self, sources: np.ndarray, initial: np.ndarray | None = None, limit: float = np.inf) -> np.ndarray:
         """(n,) distances from ``sources`` to every control point (+inf where unreached)."""
         idx, vals = self.sparse(sources, initial, None, limit)

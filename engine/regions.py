@@ -34,7 +34,18 @@ from .errors import RegionError
 if TYPE_CHECKING:
     from .mesh import Mesh
 
-__all__ = ["REGION_NAMES", "Regions", "as_indices", "as_mask", "boundary_mask", "paint", "resolve_regions"]
+__all__ = [
+    "REGION_NAMES",
+    "Regions",
+    "as_indices",
+    "as_mask",
+    "boundary_mask",
+    "needs_inference",
+    "paint",
+    "painted_boundaries",
+    "painted_regions",
+    "resolve_regions",
+]
 
 #: What a painted vertex can be assigned to (``Rig.paint_region``).
 REGION_NAMES = ("focal", "falloff", "unaffected")
@@ -83,6 +94,113 @@ def _boundary_of(mesh: Mesh, idx: np.ndarray, other: np.ndarray) -> np.ndarray:
     """
     rows, cols = mesh.neighbors_of(idx)
     return np.unique(rows[other[cols]])
+
+
+def _members(sorted_idx: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(len(x),) bool: which entries of ``x`` are in the sorted unique array ``sorted_idx``.
+
+    A binary search per entry: O(len(x) log len(sorted_idx)), no (n,) mask.
+    """
+    if not len(sorted_idx):
+        return np.zeros(len(x), dtype=bool)
+    pos = np.minimum(np.searchsorted(sorted_idx, x), len(sorted_idx) - 1)
+    return sorted_idx[pos] == x
+
+
+def _dedupe_sorted(a: np.ndarray) -> np.ndarray:
+    """The unique entries of the sorted array ``a`` (``np.unique`` without the sort)."""
+    if len(a) < 2:
+        return a
+    keep = np.empty(len(a), dtype=bool)
+    keep[0] = True
+    np.not_equal(a[1:], a[:-1], out=keep[1:])
+    return a[keep]
+
+
+def painted_boundaries(
+    mesh: Mesh, fc_idx: np.ndarray, fo_idx: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The falloff region (focal wins) and both painted boundaries, as indices, in O(painted area).
+
+    The sparse form of :func:`resolve_regions` before any inference: no (n,) array is made, so
+    an edit's cost stays with the painted vertices and their neighbours.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        With faces (a point cloud's boundaries are its regions: see :func:`resolve_regions`).
+    fc_idx, fo_idx : (a,) and (b,) int64
+        The painted focal and falloff vertices, sorted unique, in range.
+
+    Returns
+    -------
+    falloff : (c,) int64
+        ``fo_idx`` without the focal vertices.
+    focal_boundary : (p,) int64
+        The focal vertices with a non-focal neighbour, sorted.
+    falloff_boundary : (q,) int64
+        The unaffected vertices with a falloff neighbour, sorted.
+    """
+    fo_idx = fo_idx[~_members(fc_idx, fo_idx)]  # focal wins
+    rows, cols = mesh.neighbors_of(fc_idx)
+    # rows come in the order of fc_idx (sorted): a boundary vertex's repeats are adjacent
+    fc_b = _dedupe_sorted(rows[~_members(fc_idx, cols)])
+    # the falloff boundary: unaffected neighbours of falloff vertices, found from the falloff side
+    _, cols = mesh.neighbors_of(fo_idx)
+    fo_b = np.unique(cols[~(_members(fc_idx, cols) | _members(fo_idx, cols))])
+    return fo_idx, fc_b, fo_b
+
+
+def needs_inference(mesh: Mesh, fc_idx: np.ndarray, fo_idx: np.ndarray) -> bool:
+    """Whether some component with falloff vertices lacks a focal or an unaffected region.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        With faces.
+    fc_idx, fo_idx : (a,) and (b,) int64
+        The focal and the falloff vertices (focal removed), sorted unique.
+
+    Returns
+    -------
+    bool
+        True where :func:`resolve_regions` would infer a stand-in boundary somewhere.
+    """
+    if not len(fo_idx):
+        return False
+    labels, k, sizes = mesh.components, mesh.n_components, mesh.component_sizes
+    comps = labels[fo_idx]
+    n_fc = np.bincount(labels[fc_idx], minlength=k)
+    n_fo = np.bincount(comps, minlength=k)
+    ok = (n_fc > 0) & (sizes > n_fc + n_fo)
+    return not bool(ok[comps].all())
+
+
+def _mask(n: int, idx: np.ndarray) -> np.ndarray:
+    m = np.zeros(n, dtype=bool)
+    m[idx] = True
+    return m
+
+
+def painted_regions(mesh: Mesh, fc_idx: np.ndarray, fo_idx: np.ndarray,
+                    fc_b: np.ndarray, fo_b: np.ndarray) -> Regions:
+    """:class:`Regions` from the index form of :func:`painted_boundaries` (no inference made).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    fc_idx, fo_idx : (a,) and (b,) int64
+        The focal and the falloff vertices (focal removed).
+    fc_b, fo_b : (p,) and (q,) int64
+        The focal and the falloff boundary.
+
+    Returns
+    -------
+    Regions
+    """
+    n = mesh.n_vertices
+    fc, fo = _mask(n, fc_idx), _mask(n, fo_idx)
+    return Regions(fc, fo, ~(fc | fo), _mask(n, fc_b), _mask(n, fo_b))
 
 
 def boundary_mask(mesh: Mesh, inside: np.ndarray, other: np.ndarray) -> np.ndarray:
@@ -141,21 +259,17 @@ def resolve_regions(
     n = mesh.n_vertices
     fc_idx = as_indices(focal, n, "focal")
     fo_idx = as_indices(falloff, n, "falloff")
-    fc = np.zeros(n, dtype=bool)
-    fc[fc_idx] = True
-    fo_idx = fo_idx[~fc[fo_idx]]  # focal wins
-    fo = np.zeros(n, dtype=bool)
-    fo[fo_idx] = True
-    un = ~(fc | fo)
-    fc_b = np.zeros(n, dtype=bool)
-    fo_b = np.zeros(n, dtype=bool)
-    fc_b[_boundary_of(mesh, fc_idx, ~fc)] = True
-    # the falloff boundary: unaffected neighbours of falloff vertices, found from the falloff side
-    rows, cols = mesh.neighbors_of(fo_idx)
-    fo_b[cols[un[cols]]] = True
-    if not mesh.n_faces:
+    if mesh.n_faces:
+        fo_idx, fcb_idx, fob_idx = painted_boundaries(mesh, fc_idx, fo_idx)
+        reg = painted_regions(mesh, fc_idx, fo_idx, fcb_idx, fob_idx)
+        fc, fo, un, fc_b, fo_b = reg.focal, reg.falloff, reg.unaffected, reg.focal_boundary, reg.falloff_boundary
+    else:
         # A point cloud has no edges: every point of a region is on its boundary, and the only
         # metric ("space") ignores connectivity, so the cloud is one part, not one per point.
+        fc = _mask(n, fc_idx)
+        fo_idx = fo_idx[~fc[fo_idx]]  # focal wins
+        fo = _mask(n, fo_idx)
+        un = ~(fc | fo)
         fc_b, fo_b = fc.copy(), un.copy()
     inferred: dict[int, str] = {}
     fields: dict[str, np.ndarray] = {}

@@ -30,7 +30,7 @@ from .corrections import apply_corrections
 from .cvnet import points_of
 from .distance import run_distance_jobs
 from .fmm import FOCAL, UNAFFECTED
-from .regions import Regions, resolve_regions
+from .regions import Regions, needs_inference, painted_boundaries, painted_regions, resolve_regions
 
 if TYPE_CHECKING:
     from .deformer import Deformer
@@ -68,39 +68,58 @@ class Evaluation:
     regions: Regions
 
 
-def _distances(d: Deformer, mesh: Mesh) -> tuple[Regions, np.ndarray, np.ndarray, np.ndarray]:
-    """Regions, the falloff vertices and (D_focal, D_falloff) on them, cached per mesh and inputs."""
+def _distances(d: Deformer, mesh: Mesh) -> dict[str, Any]:
+    """Regions, the falloff vertices and (D_focal, D_falloff) on them, cached per mesh and inputs.
+
+    Returns the deformer's entry: ``fo`` (the falloff vertices), ``d_focal``, ``d_falloff`` (on
+    them) and either ``regions`` (when something was inferred) or the painted boundaries'
+    indices, from which :func:`_regions` builds the masks only when they are asked for. With
+    nothing to infer, no (n,) array is made: the cost of an edit stays with its region.
+    """
     pos = d.control_position
     focal, falloff = d.focal, d.falloff
     key = (mesh.uid, d.metric, focal.tobytes(), falloff.tobytes(), None if pos is None else pos.tobytes())
     last = _FRONTS.get(d)
     if last is not None and last["key"] == key:
-        return last["regions"], last["fo"], last["d_focal"], last["d_falloff"]
+        return last
     d.validate(mesh)
-    regions = resolve_regions(mesh, focal, falloff, metric=d.metric, position=pos)
-    fo = np.flatnonzero(regions.falloff)
+    entry: dict[str, Any] = {"key": key, "regions": None}
+    fields: dict[str, np.ndarray] = {}
+    if mesh.n_faces:
+        # focal and falloff are sorted unique and in range (Deformer, validate)
+        fo, fc_b, fo_b = painted_boundaries(mesh, focal, falloff)
+        entry["painted"] = (focal, fo, fc_b, fo_b)
+    if not mesh.n_faces or needs_inference(mesh, focal, fo):
+        regions = resolve_regions(mesh, focal, falloff, metric=d.metric, position=pos)
+        fo = np.flatnonzero(regions.falloff)
+        fc_b, fo_b = np.flatnonzero(regions.focal_boundary), np.flatnonzero(regions.falloff_boundary)
+        entry["regions"], fields = regions, regions.fields
     painted = (focal, fo)
     jobs = {}
     # Each front stays out of its own region's interior: a shortest path to a boundary never
     # crosses the region behind it. Fields already marched while inferring are reused.
-    for name, mask, blocked in (
-        ("focal", regions.focal_boundary, FOCAL),
-        ("falloff", regions.falloff_boundary, UNAFFECTED),
-    ):
-        if name not in regions.fields:
+    for name, sources, blocked in (("focal", fc_b, FOCAL), ("falloff", fo_b, UNAFFECTED)):
+        if name not in fields:
             jobs[name] = {
-                "sources": np.flatnonzero(mask),
+                "sources": sources,
                 "targets": fo,
                 "metric": d.metric,
                 "regions": painted,
                 "blocked": blocked,
             }
     results = dict(zip(jobs, run_distance_jobs(mesh, list(jobs.values())), strict=True))
-    for name, full in regions.fields.items():
+    for name, full in fields.items():
         results[name] = full[fo]
-    d_fc, d_fo = results["focal"], results["falloff"]
-    _FRONTS[d] = {"key": key, "regions": regions, "fo": fo, "d_focal": d_fc, "d_falloff": d_fo}
-    return regions, fo, d_fc, d_fo
+    entry.update(fo=fo, d_focal=results["focal"], d_falloff=results["falloff"])
+    _FRONTS[d] = entry
+    return entry
+
+
+def _regions(entry: dict[str, Any], mesh: Mesh) -> Regions:
+    """The entry's :class:`Regions`, built (once) from the painted boundaries when none was inferred."""
+    if entry["regions"] is None:
+        entry["regions"] = painted_regions(mesh, *entry["painted"])
+    return entry["regions"]
 
 
 def ratio(d_focal: np.ndarray, d_falloff: np.ndarray) -> np.ndarray:
@@ -140,7 +159,8 @@ def evaluate(d: Deformer, mesh: Any) -> Evaluation:
     Evaluation
     """
     mesh = points_of(mesh)
-    regions, fo, d_fc, d_fo = _distances(d, mesh)
+    entry = _distances(d, mesh)
+    regions, fo, d_fc, d_fo = _regions(entry, mesh), entry["fo"], entry["d_focal"], entry["d_falloff"]
     n = mesh.n_vertices
     raw = np.zeros(n)
     raw[regions.focal] = 1.0
@@ -175,11 +195,14 @@ def weigh(d: Deformer, mesh: Any) -> np.ndarray:
         In [0, 1]: ``max_weight`` on focal vertices, 0 on unaffected ones.
     """
     mesh = points_of(mesh)
-    _regions, fo, d_fc, d_fo = _distances(d, mesh)
+    entry = _distances(d, mesh)
+    fo = entry["fo"]
     # Only the painted vertices are touched: the cost of an edit stays with its region.
     hi, lo = d.max_weight, d.min_weight
     out = np.zeros(mesh.n_vertices)
-    out[d.focal] = hi
-    w = np.asarray(d.warp(ratio(d_fc, d_fo)), dtype=np.float64)
+    focal = d.focal
+    out[focal] = hi
+    w = np.asarray(d.warp(ratio(entry["d_focal"], entry["d_falloff"])), dtype=np.float64)
     out[fo] = lo + (hi - lo) * w
-    return apply_corrections(out, d.offsets, d.overrides)
+    # every other entry is 0, already in [0, 1]: only the written ones are clamped
+    return apply_corrections(out, d.offsets, d.overrides, touched=(focal, fo))

@@ -95,7 +95,9 @@ class WeightsCache:
             self.stats["reused"] += 1
             lru.move_to_end(fp)
             return lru[fp]
-        w = np.asarray(d.weights(mesh), dtype=np.float64).copy()
+        w = np.asarray(d.weights(mesh), dtype=np.float64)
+        if w.base is not None or not w.flags.writeable:
+            w = w.copy()  # Deformer.weights gives a fresh array: no O(n) copy unless it is a view
         w.setflags(write=False)
         self.stats["computed"] += 1
         lru[fp] = w

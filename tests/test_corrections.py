@@ -82,6 +82,21 @@ def test_offsets_add_then_overrides_replace_then_the_result_is_clamped():
     np.testing.assert_allclose(out, [0.75, 0.0, 0.5, 1.0])  # 0.9 + 0.3 clamped to 1
 
 
+def test_clamping_only_the_touched_entries_gives_the_same_weights():
+    rng = np.random.default_rng(3)
+    base = np.zeros(50)
+    touched = (np.array([2, 5, 9]), np.array([10, 11, 30, 31]))
+    base[touched[0]] = 1.4  # a limit above 1
+    base[touched[1]] = rng.uniform(-0.5, 1.5, 4)
+    offsets = (np.array([5, 11, 40]), np.array([-2.0, 0.3, 1.7]))
+    overrides = (np.array([9, 30, 41]), np.array([0.5, 1.0, 0.0]))
+    full = apply_corrections(base.copy(), offsets, overrides)
+    part = apply_corrections(base.copy(), offsets, overrides, touched=touched)
+    np.testing.assert_array_equal(part, full)
+    # by hand: 1.4 -> 1; 1.4 - 2 -> 0; overridden 0.5; an untouched 0 + 1.7 -> 1
+    assert part[2] == 1.0 and part[5] == 0.0 and part[9] == 0.5 and part[40] == 1.0
+
+
 def test_without_removes_the_given_indices_or_everything():
     pairs = (np.array([1, 4, 6]), np.array([0.1, 0.4, 0.6]))
     i, v = without(pairs, [4, 9])

@@ -306,3 +306,32 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
         long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
         total += len(V)
     assert long_ <= 0.0012 * total, f"{long_} of {total} vertices long"
+
+
+@pytest.mark.parametrize("metric", ["surface", "edges"])
+def test_distances_at_the_targets_are_the_settled_ones(metric):
+    # Marcher.at reads the work arrays at the targets; the settled (vertex, distance) pairs of the
+    # same query (Marcher.sparse) say what each target must get: its distance, or +inf if unsettled.
+    from falloff.engine.fmm import FOCAL, UNAFFECTED
+
+    V, F, col, row = grid(21, 21)
+    mesh = Mesh(V, F)
+    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
+    rng = np.random.default_rng(5)
+    focal = np.flatnonzero((col < 4) & (row < 4))
+    falloff = np.flatnonzero((col < 12) & (row < 12) & ~((col < 4) & (row < 4)))
+    src = np.flatnonzero(((col == 3) & (row <= 3)) | ((row == 3) & (col <= 3)))
+    cases = [
+        (src, rng.permutation(np.r_[falloff, falloff[:7]]), np.inf, (focal, falloff), FOCAL),  # unsorted, repeats
+        (np.array([0]), rng.choice(mesh.n_vertices, 40, replace=False), 0.3, None, -1),  # past the limit: +inf
+        (src, np.r_[falloff, focal[:3]], np.inf, (focal, falloff), UNAFFECTED),
+    ]
+    for sources, targets, limit, regions, blocked in cases:
+        idx, vals = solver.sparse(sources, None, targets, limit, regions, blocked)
+        settled = dict(zip(idx.tolist(), vals.tolist(), strict=True))
+        want = np.array([settled.get(int(t), np.inf) for t in targets])
+        got = solver.at(sources, targets, limit, regions, blocked)
+        np.testing.assert_array_equal(got, want)
+        assert np.isinf(got).any() or limit == np.inf
+        # and the work arrays are clean again: the same query twice gives the same
+        np.testing.assert_array_equal(solver.at(sources, targets, limit, regions, blocked), want)

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from falloff.engine import Deformer, Mesh, RegionError, Warp, resolve_regions
-from falloff.engine.regions import boundary_mask, paint
+from falloff.engine.regions import boundary_mask, needs_inference, paint, painted_boundaries
 
-from .geometry import strip
+from .geometry import grid, strip
 
 
 def test_boundaries_are_the_vertices_next_to_the_other_region():
@@ -85,3 +85,56 @@ def test_painting_moves_vertices_between_the_regions():
     with pytest.raises(RegionError, match="'focal', 'falloff' or 'unaffected'"):
         paint(focal, falloff, np.array([1]), "erase")
 
+
+
+def _two_grids() -> Mesh:
+    """Two separate 9 x 7 grids: a mesh of two components."""
+    V, F, _, _ = grid(9, 7)
+    return Mesh(np.r_[V, V + [2.0, 0.0, 0.0]], np.r_[F, F + len(V)])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_painted_boundaries_are_the_edge_by_edge_definition(seed):
+    # Expected sets from the faces' edges, one by one: a focal vertex with a non-focal neighbour,
+    # an unaffected vertex with a falloff neighbour (focal wins where both were painted).
+    mesh = _two_grids()
+    rng = np.random.default_rng(seed)
+    n = mesh.n_vertices
+    fc = np.unique(rng.choice(n, int(rng.integers(0, 30)), replace=False)).astype(np.int64)
+    fo_painted = np.unique(rng.choice(n, int(rng.integers(1, 60)), replace=False)).astype(np.int64)
+    focal = set(fc.tolist())
+    falloff = set(fo_painted.tolist()) - focal
+    edges = {tuple(sorted((int(f[a]), int(f[b])))) for f in mesh.faces for a, b in ((0, 1), (1, 2), (2, 0))}
+    fc_b, fo_b = set(), set()
+    for a, b in edges:
+        for x, y in ((a, b), (b, a)):
+            if x in focal and y not in focal:
+                fc_b.add(x)
+            if x in falloff and y not in focal and y not in falloff:
+                fo_b.add(y)
+    fo, got_fc_b, got_fo_b = painted_boundaries(mesh, fc, fo_painted)
+    assert fo.tolist() == sorted(falloff)
+    assert got_fc_b.tolist() == sorted(fc_b) and got_fo_b.tolist() == sorted(fo_b)
+    # per component: inference is needed where falloff lies with no focal or no unaffected vertex
+    comp = (np.arange(n) >= n // 2).astype(int)
+    need = False
+    for c in {int(comp[v]) for v in falloff}:
+        members = set(np.flatnonzero(comp == c).tolist())
+        need |= not (members & focal) or members <= (focal | falloff)
+    assert needs_inference(mesh, fc, fo) == need
+    if not need:
+        reg = resolve_regions(mesh, fc, fo_painted)
+        assert np.flatnonzero(reg.focal_boundary).tolist() == sorted(fc_b)
+        assert np.flatnonzero(reg.falloff_boundary).tolist() == sorted(fo_b)
+        assert np.flatnonzero(reg.unaffected).tolist() == sorted(set(range(n)) - focal - falloff)
+
+
+def test_no_inference_where_each_painted_part_has_focal_and_unaffected_vertices():
+    mesh = _two_grids()
+    half = mesh.n_vertices // 2
+    # a falloff vertex on the second grid, which has no focal vertex
+    assert needs_inference(mesh, np.array([0]), np.array([1, half + 1]))
+    assert not needs_inference(mesh, np.array([0, half]), np.array([1, half + 1]))
+    # the whole first grid painted: no unaffected vertex left there
+    assert needs_inference(mesh, np.array([0]), np.arange(1, half))
+    assert not needs_inference(mesh, np.array([0]), np.zeros(0, dtype=np.int64))

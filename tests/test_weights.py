@@ -48,3 +48,22 @@ def test_warp_change_reuses_the_distances(fig5c_strip, monkeypatch):
     with pytest.raises(TypeError):  # an edit does need new distances: the patched function is called
         d.weights(mesh)
     assert calls
+
+
+def test_weights_clamp_like_the_evaluation_with_limits_and_corrections_outside_0_1():
+    # weigh clamps only the entries it wrote; evaluate clamps all of them: the same weights.
+    from falloff.engine import Mesh
+
+    from .geometry import strip
+
+    V, F, col, row = strip()
+    mesh = Mesh(V, F)
+    d = Deformer("c", focal=row >= 50, falloff=(row > 10) & (row < 50), warp=Warp.linear(),
+                 max_weight=0.9, min_weight=0.1,
+                 offsets={3: 2.0, 40: -3.0, 100: 0.5}, overrides={7: 1.0, 150: 0.0})
+    w = d.weights(mesh)
+    ev = d.evaluate(mesh)
+    np.testing.assert_array_equal(w, ev.weights)
+    assert w.min() >= 0.0 and w.max() <= 1.0
+    # vertex c * 61 + r is column c, row r: 3 and 7 unaffected (rows 3, 7), 40 in the falloff (row 40)
+    assert w[3] == 1.0 and w[40] == 0.0 and w[7] == 1.0 and w[150] == 0.0
