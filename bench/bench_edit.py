@@ -15,7 +15,9 @@ Cases (the rows of issue 5 and 11 in bench/README.md):
 - ``ogre``: an ogre edit at 5% falloff (the falloff radius breathes by 1-2%, as bench_update.py);
 - ``rig_ogre``: the same edits through ``Rig.set_regions`` and the Rig's weights lookup;
 - ``s41k``, ``s655k``: ~3,000 falloff vertices on the 41k and the 655k sphere;
-- ``whole655k``: a falloff region covering the 655k sphere (bench_update.py section 4).
+- ``whole655k``: a falloff region covering the 655k sphere (bench_update.py section 4);
+- ``e41k``, ``e655k``: the sphere edits with the "edges" metric (Dijkstra: a cheap front, so
+  what an edit costs besides its fronts shows).
 """
 
 from __future__ import annotations
@@ -55,8 +57,8 @@ def setup(case):
         m = mesh_of("ogre")
         c = np.flatnonzero(m.components == np.argmax(m.component_sizes))
         seed, count = int(c[len(m.vertices) // 50]), int(0.05 * m.n_vertices)
-    elif case in ("s41k", "s655k"):
-        m, seed, count = mesh_of("6" if case == "s41k" else "8"), 0, 3000
+    elif case in ("s41k", "s655k", "e41k", "e655k"):
+        m, seed, count = mesh_of("6" if case.endswith("41k") else "8"), 0, 3000
     else:  # whole655k: as bench_update.py's probe, a cheap straight-line region
         m = mesh_of("8")
         d = np.linalg.norm(m.vertices - m.vertices[m.n_vertices // 3], axis=1)
@@ -94,7 +96,8 @@ for line in sys.stdin:
         else:
             dfm = cases.get(("dfm", case))
             if dfm is None:
-                dfm = cases[("dfm", case)] = Deformer("edit", focal=fc, falloff=fo, warp=Warp.cubic())
+                metric = "edges" if case[0] == "e" else "surface"
+                dfm = cases[("dfm", case)] = Deformer("edit", focal=fc, falloff=fo, warp=Warp.cubic(), metric=metric)
                 dfm.weights(m)
             dfm.focal, dfm.falloff = fc, fo
             t = time.perf_counter()
@@ -174,10 +177,11 @@ def main(argv: list[str] | None = None) -> str:
         b, a = res[(case, "before")], res[(case, "after")]
         lines.append(f"| {case} | {np.median(b):.2f} / {min(b):.2f} | {np.median(a):.2f} / {min(a):.2f} | "
                      f"{np.median(b) / np.median(a):.2f}x | {worst[case]:.1e} |")
-    if "s41k" in cases and "s655k" in cases:
-        for side in ("before", "after"):
-            r = np.median(res[("s655k", side)]) / np.median(res[("s41k", side)])
-            lines.append(f"\n655k / 41k ({side}): {r:.2f}x")
+    for small, big in (("s41k", "s655k"), ("e41k", "e655k")):
+        if small in cases and big in cases:
+            for side in ("before", "after"):
+                r = np.median(res[(big, side)]) / np.median(res[(small, side)])
+                lines.append(f"{big} / {small} ({side}): {r:.2f}x")
     text = "\n".join(lines)
     print(text, flush=True)
     return text

@@ -93,7 +93,9 @@ def vertex_indices(selection: Any, n: int | None, what: str = "region", *, uniqu
         limit = f"the mesh has vertices 0..{n - 1}" if n is not None else "indices are 64-bit"
         raise RegionError(f"{what} index {int(hi)} is out of range: {limit}")
     out = arr.astype(np.int64)
-    return np.unique(out) if unique else out
+    if not unique or out.size < 2 or (out[1:] > out[:-1]).all():
+        return out  # already sorted unique (a region handed on): no hashing and sorting again
+    return np.unique(out)
 
 
 def as_indices(selection: Any, n: int, what: str = "region") -> np.ndarray:

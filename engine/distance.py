@@ -23,6 +23,7 @@ from scipy.spatial import cKDTree
 from ._checks import as_indices
 from .cvnet import points_of
 from .errors import MetricError, RegionError
+from .fmm import Marcher
 
 if TYPE_CHECKING:
     from .mesh import Mesh
@@ -149,17 +150,27 @@ def distances_at(
     with the region, not the mesh. ``regions``/``blocked`` keep the front out of the interior
     of its own source region (see :meth:`falloff.engine.fmm.Marcher.sparse`).
     """
+    plan = _plan(mesh, sources, targets, metric, limit, regions, blocked)
+    if plan[0] is None:
+        return plan[1]
+    solver, query, live = plan
+    return _place(solver.at(*query), live)
+
+
+def _plan(mesh: Mesh, sources: Any, targets: Any, metric: str, limit: float | None = None,
+          regions: tuple[np.ndarray, np.ndarray] | None = None, blocked: int = -1) -> tuple:
+    """A :func:`distances_at` query made ready: (solver, (sources, live targets, limit, regions,
+    blocked), live mask or None for all), or (None, the answer) where no front needs to run."""
     metric = metric_name(metric, mesh)
     targets = np.asarray(targets, dtype=np.int64)
     sources = np.asarray(sources, dtype=np.int64)
     lim = np.inf if limit is None else float(limit)
-    out = np.full(len(targets), np.inf)
     if len(targets) == 0 or len(sources) == 0:
-        return out
+        return None, np.full(len(targets), np.inf)
     if metric == "space":
         d = space_distance(mesh, sources, mesh.vertices[targets])
         d[d > lim] = np.inf
-        return d
+        return None, d
     # Targets on components no source reaches stay +inf: leaving them out keeps the front from
     # sweeping the whole reachable mesh looking for them.
     labels = mesh.components
@@ -167,11 +178,19 @@ def distances_at(
     reach[labels[sources]] = True
     live = reach[labels[targets]]
     if not live.any():
-        return out
+        return None, np.full(len(targets), np.inf)
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
     if live.all():
-        return solver.at(sources, targets, lim, regions, blocked)
-    out[live] = solver.at(sources, targets[live], lim, regions, blocked)
+        return solver, (sources, targets, lim, regions, blocked), None
+    return solver, (sources, targets[live], lim, regions, blocked), live
+
+
+def _place(vals: np.ndarray, live: np.ndarray | None) -> np.ndarray:
+    """The distances of the live targets placed among all (+inf for the others)."""
+    if live is None:
+        return vals
+    out = np.full(len(live), np.inf)
+    out[live] = vals
     return out
 
 
@@ -179,14 +198,22 @@ def run_distance_jobs(mesh: Mesh, jobs: list[dict[str, Any]]) -> list[np.ndarray
     """Run several :func:`distances_at` queries at once (the focal and the falloff front).
 
     Each job is a dict of :func:`distances_at` keyword arguments plus ``sources``, ``targets``,
-    ``metric``. The fronts release the GIL, so two run in parallel on two cores.
+    ``metric``. The fronts release the GIL, so two run in parallel on two cores; everything else
+    (marking targets, reading the answers) stays in this thread (:meth:`Marcher.at_many`).
     """
-    small = max((len(job["targets"]) for job in jobs), default=0) < _PARALLEL_TARGETS
-    if len(jobs) < 2 or small or metric_name(jobs[0]["metric"]) == "space":
-        return [distances_at(mesh, **job) for job in jobs]
-    futures = [_pool().submit(distances_at, mesh, **job) for job in jobs[1:]]
-    first = distances_at(mesh, **jobs[0])
-    return [first, *(f.result() for f in futures)]
+    plans = [_plan(mesh, **job) for job in jobs]
+    out: list[np.ndarray | None] = [p[1] if p[0] is None else None for p in plans]
+    todo = [k for k, p in enumerate(plans) if p[0] is not None]
+    # one solver for all (the mesh's front of one metric), and one that can run several queries
+    solvers = {id(plans[k][0]) for k in todo}
+    if len(todo) > 1 and len(solvers) == 1 and isinstance(plans[todo[0]][0], Marcher):
+        big = max(len(plans[k][1][1]) for k in todo) >= _PARALLEL_TARGETS
+        vals = plans[todo[0]][0].at_many([plans[k][1] for k in todo], _pool() if big else None)
+    else:
+        vals = [plans[k][0].at(*plans[k][1]) for k in todo]
+    for k, v in zip(todo, vals, strict=True):
+        out[k] = _place(v, plans[k][2])
+    return out  # type: ignore[return-value]
 
 
 def distance_field(

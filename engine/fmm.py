@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import ctypes
 import threading
+from concurrent.futures import Executor, wait
 
 import numpy as np
 
@@ -133,9 +134,12 @@ class Marcher:
         self.strips = strips
         self._xyz = V
 
-    def _run(self, ws: _Workspace, src, d0, n_t, limit, blocked):
+    def _kernel(self, *args):
+        return march(*args)
+
+    def _args(self, ws: _Workspace, src, d0, n_t, limit, blocked) -> tuple:
         g = self._g
-        return march(
+        return (
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
             ws.pb, ws.wv, ws.ex, ws.near, ws.line, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips,
@@ -214,36 +218,88 @@ class Marcher:
         """
         return self._query(sources, None, targets, limit, regions, blocked, np.asarray(targets, dtype=np.int64))
 
+    def at_many(self, queries: list[tuple], pool: Executor | None = None) -> list[np.ndarray]:
+        """Several :meth:`at` queries; with a ``pool``, all fronts but the first run in its threads.
+
+        Only the fronts themselves (which release the GIL) go to the pool: the marking of targets
+        and regions before and the reading and resetting after run here, so a thread never waits
+        for the GIL that another holds for its bookkeeping.
+
+        Parameters
+        ----------
+        queries : list of (sources, targets, limit, regions, blocked)
+            As for :meth:`at`.
+        pool : concurrent.futures.Executor, optional
+
+        Returns
+        -------
+        list of (t,) float64
+        """
+        begun = []
+        try:
+            for src, targets, limit, regions, blocked in queries:
+                begun.append(self._begin(src, None, targets, limit, regions, blocked))
+            futures = [pool.submit(self._kernel, *q[2]) for q in begun[1:]] if pool is not None else []
+            try:
+                runs = [self._kernel(*begun[0][2])] if begun else []
+            finally:
+                wait(futures)  # no work array is reset while a front still uses it
+            runs += [f.result() for f in futures] if pool is not None else [self._kernel(*q[2]) for q in begun[1:]]
+        except BaseException:
+            for q in begun:
+                self._end(q, None, None)
+            raise
+        return [self._end(q, run[0], np.asarray(query[1], dtype=np.int64))
+                for q, run, query in zip(begun, runs, queries, strict=True)]
+
     def _query(self, sources, initial, targets, limit, regions, blocked, at):
+        q = self._begin(sources, initial, targets, limit, regions, blocked)
+        try:
+            idx, _ = self._kernel(*q[2])
+        except BaseException:
+            self._end(q, None, None)
+            raise
+        return self._end(q, idx, at)
+
+    def _begin(self, sources, initial, targets, limit, regions, blocked):
+        """Take a work-array set and mark the query's targets and regions: (ws, marks, kernel args)."""
         src = np.ascontiguousarray(sources, dtype=np.int64)
         d0 = np.zeros(len(src)) if initial is None else np.ascontiguousarray(initial, dtype=np.float64)
         ws = self._take()
         tg = None
-        try:
-            n_t = 0
-            if targets is not None and len(targets):
-                tg = np.asarray(targets, dtype=np.int64)
-                if len(tg) > 1 and not (tg[1:] > tg[:-1]).all():
-                    tg = np.unique(tg)  # the count must be of distinct targets
-                ws.target[tg] = True
-                n_t = len(tg)
-            if regions is not None:
-                # code: FOCAL / FALLOFF on the painted sets, UNAFFECTED (0) everywhere else
-                ws.code[regions[0]] = FOCAL
-                ws.code[regions[1]] = FALLOFF
-            idx, _ = self._run(ws, src, d0, n_t, float(limit), blocked if regions is not None else -1)
-            # the vertices not settled were reset to +inf by the march
-            vals = ws.dist[idx if at is None else at]
-            # Reset only what this query touched, so the next one starts clean in O(touched).
-            ws.dist[idx] = np.inf
-            ws.state[idx] = 0
-        finally:
-            if tg is not None:
-                ws.target[tg] = False
-            if regions is not None:
-                ws.code[regions[0]] = 0
-                ws.code[regions[1]] = 0
-            self._give(ws)
+        n_t = 0
+        if targets is not None and len(targets):
+            tg = np.asarray(targets, dtype=np.int64)
+            if len(tg) > 1 and not (tg[1:] > tg[:-1]).all():
+                tg = np.unique(tg)  # the count must be of distinct targets
+            ws.target[tg] = True
+            n_t = len(tg)
+        if regions is not None:
+            # code: FOCAL / FALLOFF on the painted sets, UNAFFECTED (0) everywhere else
+            ws.code[regions[0]] = FOCAL
+            ws.code[regions[1]] = FALLOFF
+        args = self._args(ws, src, d0, n_t, float(limit), blocked if regions is not None else -1)
+        return ws, (tg, regions), args
+
+    def _end(self, q, idx, at):
+        """Read a finished front (``idx``: its settled vertices) and reset its work arrays in O(touched).
+
+        ``idx`` None: the front failed; its work arrays are dropped, not reused. Returns the
+        distances at ``at``, or (settled vertices, their distances) when ``at`` is None.
+        """
+        ws, (tg, regions), _ = q
+        if tg is not None:
+            ws.target[tg] = False
+        if regions is not None:
+            ws.code[regions[0]] = 0
+            ws.code[regions[1]] = 0
+        if idx is None:
+            return None
+        # the vertices not settled were reset to +inf by the march
+        vals = ws.dist[idx if at is None else at]
+        ws.dist[idx] = np.inf
+        ws.state[idx] = 0
+        self._give(ws)
         return vals if at is not None else (idx.copy(), vals)
 
     def field(self, sources: np.ndarray, initial: np.ndarray | None = None, limit: float = np.inf) -> np.ndarray:
@@ -268,8 +324,9 @@ class EdgeMarcher(Marcher):
         self._pool = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
 
-    def _run(self, ws, src, d0, n_t, limit, blocked):
-        return dijkstra(
-            self._indptr, self._indices, self._weights, src, d0,
-            ws.dist, ws.state, ws.target, n_t, limit, ws.code, blocked,
-        )
+    def _kernel(self, *args):
+        return dijkstra(*args)
+
+    def _args(self, ws, src, d0, n_t, limit, blocked) -> tuple:
+        return (self._indptr, self._indices, self._weights, src, d0, ws.dist, ws.state, ws.target, n_t, limit,
+                ws.code, blocked)

@@ -335,3 +335,30 @@ def test_distances_at_the_targets_are_the_settled_ones(metric):
         assert np.isinf(got).any() or limit == np.inf
         # and the work arrays are clean again: the same query twice gives the same
         np.testing.assert_array_equal(solver.at(sources, targets, limit, regions, blocked), want)
+
+
+@pytest.mark.parametrize("metric", ["surface", "edges"])
+def test_several_queries_at_once_answer_as_each_alone(metric):
+    # Marcher.at_many marks and reads in the calling thread and runs the fronts in a pool: each
+    # answer must be the one :meth:`at` gives for that query alone, in the order asked.
+    from concurrent.futures import ThreadPoolExecutor
+
+    from falloff.engine.fmm import FOCAL, UNAFFECTED
+
+    V, F, col, row = grid(25, 25)
+    mesh = Mesh(V, F)
+    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
+    focal = np.flatnonzero((col < 5) & (row < 5))
+    falloff = np.flatnonzero((col < 14) & (row < 14) & ~((col < 5) & (row < 5)))
+    fc_b = np.flatnonzero(((col == 4) & (row <= 4)) | ((row == 4) & (col <= 4)))
+    fo_b = np.flatnonzero(((col == 14) & (row <= 14)) | ((row == 14) & (col <= 14)))
+    queries = [(fc_b, falloff, np.inf, (focal, falloff), FOCAL), (fo_b, falloff, np.inf, (focal, falloff), UNAFFECTED),
+               (np.array([0]), falloff[::-1], 0.2, None, -1)]
+    alone = [solver.at(*q) for q in queries]
+    with ThreadPoolExecutor(2) as pool:
+        for p in (pool, None):
+            got = solver.at_many(queries, p)
+            assert len(got) == len(queries)
+            for g, a in zip(got, alone, strict=True):
+                np.testing.assert_array_equal(g, a)
+    assert np.isfinite(alone[0]).all() and np.isinf(alone[2]).any()
