@@ -7,7 +7,7 @@
 example ``git worktree add /tmp/editbefore main`` exported as ``/tmp/old/falloff/{engine,widget}``
 with an empty ``/tmp/old/falloff/__init__.py``). Each side runs in its own process, started once
 (meshes and their precompute are built once per side); the rounds alternate between the two, so
-both see the same load. Every round's weights of the two sides are compared (max abs difference).
+both see the same load. Every round's weights of the two sides must agree to 1e-12 (asserted).
 Nothing here asserts a time.
 
 Cases (the rows of issue 5 and 11 in bench/README.md):
@@ -163,6 +163,8 @@ def main(argv: list[str] | None = None) -> str:
                 if rnd:
                     res.setdefault((case, side.name), []).append(float(np.median(out["ms"])))
             diff = float(np.max(np.abs(saved["before"] - saved["after"])))
+            # a speed change must not change the weights (a correctness check, not a timing one)
+            assert diff <= 1e-12, f"{case}: the weights differ by {diff:.3g} between before and after"
             worst[case] = max(worst.get(case, 0.0), diff)
         loads.append(os.getloadavg()[0])
         if rnd:
