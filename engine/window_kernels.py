@@ -307,7 +307,7 @@ def apex(Lh, f, k):
 # Papadimitriou's interval trimming, kept to a few windows per edge) ---------------------------
 
 #: Windows remembered per edge to trim newcomers against.
-SLOTS = 6
+SLOTS = 4
 
 
 @njit(cache=True, nogil=True, inline="always")

@@ -176,9 +176,6 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
         if W[w, 8] != 0.0:
             continue
         f, k = WI[w, 0], WI[w, 1]
-        if not trim(F, Lh, W, WI, w, slots, he_e[3 * f + k], buf):
-            W[w, 8] = 2.0
-            continue
         W[w, 8] = 1.0
         b0, b1, sx, sy, ux, uy, sigma = W[w, 0], W[w, 1], W[w, 2], W[w, 3], W[w, 4], W[w, 5], W[w, 6]
         kind = np.int64(W[w, 7])
