@@ -12,7 +12,9 @@ drawn); no time is.
 from __future__ import annotations
 
 import json
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -330,3 +332,134 @@ def test_dab_latency_on_a_655k_sphere(lab, browser, artifacts):
         assert changed_pixels(before, after) > 300
         assert "drawn with" in p.value("editor.status.value")  # the status says the view is reduced
         p.snap_page("12-sphere-editor")
+
+
+# The software frame itself, timed in the page (gl.readPixels waits until the frame is drawn) and in CPU
+# time of this test's Chromium processes: the editor's scene as drawn (with the brush cursor and the
+# hover mark) and without the cursor, against the same canvas drawing only ogre's mesh (one draw call,
+# the editor's lights and material, then unlit: MeshBasicMaterial), and an empty scene.
+VIEW_JS = """async (mid) => {
+  const find = (w) => {
+    if (!w) return null;
+    if (w._manager && w._manager.promise) return w;
+    let kids = [];
+    try { kids = w.children ? Array.from(w.children()) : []; } catch (e) { kids = []; }
+    for (const c of kids) { const r = find(c); if (r) return r; }
+    return null;
+  };
+  let wr = null;
+  for (const w of window.jupyterapp.shell.widgets('main')) { wr = find(w); if (wr) break; }
+  const model = await (await wr._manager.promise).get_model(mid);
+  const view = (await Promise.all(Object.values(model.views)))[0];
+  const scene = view.scene, gl = view.renderer.getContext(), px = new Uint8Array(4);
+  let surface = null, basicCtor = null;
+  const cursor = [];
+  scene.traverse((o) => {
+    if (o.name === 'surface') surface = o;
+    if (o.material && o.material.type === 'MeshBasicMaterial') basicCtor = o.material.constructor;
+    if (o.isMesh && o.visible && o.material && o.material.transparent) cursor.push(o);  // brush and hover marks
+  });
+  const alone = (material) => {
+    const s = new scene.constructor(); s.background = scene.background;
+    const m = surface.clone(); m.matrixAutoUpdate = false; m.matrix.copy(surface.matrixWorld); m.material = material;
+    s.add(m);
+    scene.traverse((o) => {
+      if (!o.isLight) return;
+      const l = o.clone(); l.matrixAutoUpdate = false; l.matrix.copy(o.matrixWorld); s.add(l);
+    });
+    return s;
+  };
+  const unlit = new basicCtor({vertexColors: surface.material.vertexColors, side: surface.material.side});
+  const empty = new scene.constructor(); empty.background = scene.background;
+  const scenes = {editor: scene, editor_without_cursor: scene, mesh_only: alone(surface.material),
+                  mesh_only_unlit: alone(unlit), empty: empty};
+  window.__frame = (name, n) => {
+    for (const o of cursor) o.visible = name !== 'editor_without_cursor';
+    const draw = () => {
+      view.renderer.render(scenes[name], view.camera);
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    };
+    draw();
+    const out = [];
+    for (let i = 0; i < n; i++) { const t = performance.now(); draw(); out.push(performance.now() - t); }
+    for (const o of cursor) o.visible = true;
+    return out;
+  };
+  window.__frameDone = () => view.renderScene();
+  return Object.keys(scenes);
+}"""
+
+
+def _descendants_cpu_s() -> float | None:
+    """CPU seconds (user + system) of this process's descendants (the browser's), from /proc; None elsewhere."""
+    proc = Path("/proc")
+    if not (proc / "self" / "stat").exists():
+        return None
+    stats = {}
+    for d in proc.iterdir():
+        if d.name.isdigit():
+            try:
+                stats[int(d.name)] = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+    children: dict[int, list[int]] = {}
+    for pid, f in stats.items():
+        children.setdefault(int(f[1]), []).append(pid)
+    todo, total = list(children.get(os.getpid(), [])), 0.0
+    while todo:
+        pid = todo.pop()
+        todo.extend(children.get(pid, []))
+        total += (int(stats[pid][11]) + int(stats[pid][12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
+def test_frame_floor_on_ogre(lab, browser, artifacts):
+    """What one software frame of ogre costs: the editor's scene against ogre's mesh alone (reported)."""
+    mesh = copy_mesh(lab, "ogre.obj")
+    write_notebook(lab["root"] / "editor_ogre3.ipynb", mesh)
+    with opened(browser, lab, "editor_ogre3.ipynb", artifacts, HELPERS, timeout=240) as p:
+        settle(p)
+        p.click_button("falloff-mode", "Paint")
+        _, px = visible_points(p, [(0.0, 0.2)])
+        ((x, y),) = p.to_page([px[0]])
+        p.page.mouse.move(x, y)  # the brush cursor and the hover mark are drawn, as after a dab
+        p.page.wait_for_timeout(400)
+        p.page.mouse.down()
+        p.page.wait_for_timeout(1000)
+        p.page.mouse.up()
+        settle(p)
+        before = p.snap("13-ogre-frame-before")
+        names = p.page.evaluate(VIEW_JS, p.value("editor.viewport.renderer.model_id"))
+        wall: dict[str, list] = {k: [] for k in names}
+        cpu: dict[str, list] = {k: [] for k in names}
+        load = [os.getloadavg()[0]]
+        for _ in range(6):  # interleaved, so that the machine's load falls on every scene alike
+            for k in names:
+                c0 = _descendants_cpu_s()
+                w = p.page.evaluate("([k, n]) => window.__frame(k, n)", [k, 5])
+                c1 = _descendants_cpu_s()
+                wall[k].extend(w)
+                if c0 is not None:
+                    cpu[k].append((c1 - c0) * 1000 / 6)  # 5 timed frames and one untimed first draw
+        load.append(os.getloadavg()[0])
+        p.page.evaluate("window.__frameDone()")
+        p.page.wait_for_timeout(500)
+        after = p.snap("13-ogre-frame-after")
+        triangles = p.value("len(editor.viewport.lod.faces)")
+        spread = {k: [round(float(np.median(v)), 1), round(min(v), 1), round(max(v), 1)] for k, v in wall.items()}
+        report = {
+            "mesh": "ogre.obj",
+            "drawn_triangles": triangles,
+            "canvas": [p.value("editor.viewport.width"), p.value("editor.viewport.height")],
+            "wall_ms_median_min_max": spread,
+            "cpu_ms_per_frame_median": {k: round(float(np.median(v)), 1) if v else None for k, v in cpu.items()},
+            "loadavg_1min": load,
+            "note": "frames drawn back to back in the page, each waited for with gl.readPixels; cpu: this test's "
+            "Chromium processes (the renderer and SwiftShader's GPU process), per frame",
+        }
+        (artifacts / "frame-ogre.json").write_text(json.dumps(report, indent=2))
+        print("\nframe cost on ogre:", json.dumps(report, indent=2))
+        # the measure drew what the editor draws: the view is back as it was, ogre on it
+        assert changed_pixels(before, after) < 30
+        assert count_foreground(after) > 0.05 * after.width * after.height, "ogre is not drawn"
+        assert all(len(v) == 30 for v in wall.values())
