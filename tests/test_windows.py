@@ -5,6 +5,7 @@ meshes (``space_distance``: exact by construction there) and from hand geometry.
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -150,6 +151,14 @@ def test_limit_and_targets_stop_like_the_marcher():
     assert full[targets].max() <= vals.max() < full.max()
     # queries leave the work arrays clean
     np.testing.assert_array_equal(solver.field(np.array([50])), full)
+    # at / at_many: the same distances read at the targets, in their order, repeats allowed
+    tg = np.array([1200, 10, 10, 400])
+    np.testing.assert_allclose(solver.at(np.array([50]), tg), full[tg], rtol=1e-12)
+    with ThreadPoolExecutor(1) as pool:
+        two = solver.at_many([(np.array([50]), tg, np.inf, None, -1), (np.array([7]), tg, 0.2, None, -1)], pool)
+    np.testing.assert_allclose(two[0], full[tg], rtol=1e-12)
+    near = solver.field(np.array([7]))[tg]
+    np.testing.assert_allclose(two[1], np.where(near <= 0.2, near, np.inf), rtol=1e-12)
 
 
 def test_blocked_region_is_not_entered():
