@@ -13,7 +13,10 @@ points (``docs/PARAMETRIC.md``):
   polygon), Dijkstra over its lines;
 - ``"surface"``: across the evaluated surface, between the points where each control point has
   its most influence, its Greville point (or along a curve's arc length). The model supplies
-  this front (:class:`falloff.engine.nurbs.GrevilleMarcher`, or an arc-length path graph).
+  this front (:class:`falloff.engine.nurbs.GrevilleMarcher`, or an arc-length path graph);
+- ``"exact"``: the same distance measured exactly over the surface's tessellation (window
+  propagation in place of fast marching); on a curve the arc length already is exact, so
+  ``"exact"`` is ``"surface"`` there.
 
 Regions are sets of control points; a region's boundary is its control points with a neighbour
 along the net outside it, exactly as on a mesh's edges.
@@ -91,6 +94,9 @@ class ControlNet(EdgeGraph):
     surface_marcher : callable
         Builds the ``"surface"`` front on first use (the model's Greville or arc-length solver).
     name : str
+    exact_marcher : callable, optional
+        Builds the ``"exact"`` front on first use; without it (a curve, whose arc length is
+        already exact) ``"exact"`` uses the ``"surface"`` front.
     """
 
     def __init__(
@@ -100,6 +106,7 @@ class ControlNet(EdgeGraph):
         cells: int,
         surface_marcher: Callable[[], Any],
         name: str = "model",
+        exact_marcher: Callable[[], Any] | None = None,
     ) -> None:
         v = np.array(points, dtype=np.float64)
         v.setflags(write=False)
@@ -107,6 +114,7 @@ class ControlNet(EdgeGraph):
         self._edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self._cells = int(cells)
         self._surface_marcher = surface_marcher
+        self._exact_marcher = exact_marcher
         self.name = name
         self.uid = next(_UIDS)
 
@@ -175,6 +183,11 @@ class ControlNet(EdgeGraph):
     def marcher(self) -> Any:
         """The ``"surface"`` front: across the evaluated surface (or along the curve)."""
         return self._surface_marcher()
+
+    @cached_property
+    def window_marcher(self) -> Any:
+        """The ``"exact"`` front: exact distances across the evaluated surface (a curve: its arc length)."""
+        return self.marcher if self._exact_marcher is None else self._exact_marcher()
 
 
 def _symmetric(n: int, edges: np.ndarray, lengths: np.ndarray) -> sp.csr_matrix:

@@ -40,8 +40,9 @@ class Deformer:
     focal, falloff : indices, bool mask or None
         Painted regions. Either may be empty: the missing region is inferred (see
         :mod:`falloff.engine.regions`). Overlap: focal wins.
-    metric : {"surface", "edges", "space"}
-        Across surface (geodesic), along edges, or through space.
+    metric : {"surface", "edges", "space", "exact"}
+        Across surface (geodesic, fast marching), along edges, through space, or across surface
+        exactly (window propagation: exact, slower; for baking and checking).
     warp : Warp or str, optional
         Reshapes W; default :meth:`Warp.cubic` (smooth at both ends). A kind's name
         (``"linear"``, ``"cubic"``, ...) stands for that kind with its default points.

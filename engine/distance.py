@@ -7,6 +7,8 @@
 - ``"edges"`` (along edges): shortest path over mesh edges (Dijkstra).
 - ``"surface"`` (across surface): geodesic distance over the faces, cutting through triangles
   (fast marching, :mod:`falloff.engine.fmm`).
+- ``"exact"`` (across surface, exact): the exact shortest path over the faces, by window
+  propagation (:mod:`falloff.engine.windows`); slower than the fast front, for baking and checking.
 
 All three are multi-source, give +inf where a vertex cannot be reached (another connected
 component), and can stop early: once given target vertices are settled, or past a distance limit.
@@ -23,13 +25,13 @@ from scipy.spatial import cKDTree
 from ._checks import as_indices
 from .cvnet import points_of
 from .errors import MetricError, RegionError
-from .fmm import Marcher
 
 if TYPE_CHECKING:
     from .mesh import Mesh
 
-#: The distance estimation methods, as the patent names them: through space, along edges, across surface.
-METRICS = ("space", "edges", "surface")
+#: The distance estimation methods, as the patent names them: through space, along edges, across
+#: surface; and across surface measured exactly (window propagation, slower).
+METRICS = ("space", "edges", "surface", "exact")
 
 #: Names a user may type for each metric.
 _ALIASES = {
@@ -44,6 +46,11 @@ _ALIASES = {
     "surface": "surface",
     "across surface": "surface",
     "geodesic": "surface",
+    "exact": "exact",
+    "exact surface": "exact",
+    "exact geodesic": "exact",
+    "across surface, exact": "exact",
+    "across surface exact": "exact",
 }
 
 
@@ -53,7 +60,7 @@ def metric_name(metric: Any, mesh: Mesh | None = None) -> str:
     if key not in _ALIASES:
         raise MetricError(
             f"unknown metric {metric!r}; choose 'space' (through space), 'edges' (along edges) "
-            "or 'surface' (across surface)"
+            "'surface' (across surface) or 'exact' (across surface, exact and slower)"
         )
     name = _ALIASES[key]
     if mesh is not None and name != "space" and mesh.n_faces == 0:
@@ -179,10 +186,17 @@ def _plan(mesh: Mesh, sources: Any, targets: Any, metric: str, limit: float | No
     live = reach[labels[targets]]
     if not live.any():
         return None, np.full(len(targets), np.inf)
-    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
+    solver = _solver(mesh, metric)
     if live.all():
         return solver, (sources, targets, lim, regions, blocked), None
     return solver, (sources, targets[live], lim, regions, blocked), live
+
+
+def _solver(mesh: Mesh, metric: str) -> Any:
+    """The mesh's reusable front for a canonical marching metric ("edges", "surface", "exact")."""
+    if metric == "exact":
+        return mesh.window_marcher
+    return mesh.marcher if metric == "surface" else mesh.edge_marcher
 
 
 def _place(vals: np.ndarray, live: np.ndarray | None) -> np.ndarray:
@@ -206,7 +220,7 @@ def run_distance_jobs(mesh: Mesh, jobs: list[dict[str, Any]]) -> list[np.ndarray
     todo = [k for k, p in enumerate(plans) if p[0] is not None]
     # one solver for all (the mesh's front of one metric), and one that can run several queries
     solvers = {id(plans[k][0]) for k in todo}
-    if len(todo) > 1 and len(solvers) == 1 and isinstance(plans[todo[0]][0], Marcher):
+    if len(todo) > 1 and len(solvers) == 1 and hasattr(plans[todo[0]][0], "at_many"):
         big = max(len(plans[k][1][1]) for k in todo) >= _PARALLEL_TARGETS
         vals = plans[todo[0]][0].at_many([plans[k][1] for k in todo], _pool() if big else None)
     else:
@@ -231,8 +245,9 @@ def distance_field(
     mesh : Mesh
     sources : (s,) int indices or (n,) bool mask
         The source vertices (for example a focal boundary).
-    metric : {"space", "edges", "surface"}
-        Through space, along edges, or across the surface.
+    metric : {"space", "edges", "surface", "exact"}
+        Through space, along edges, across the surface (fast marching), or across the surface
+        exactly (window propagation: exact polyhedral geodesics, slower).
     initial : (s,) float, optional
         Start distance of each source (in the order of the sorted unique source indices), e.g. the
         distance from a brush's picked point to the corners of the face it hit.
@@ -269,5 +284,4 @@ def distance_field(
                 d[lo : lo + 4096] = dd.min(axis=1)
         d[d > lim] = np.inf
         return d
-    solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
-    return solver.field(src, d0, lim)
+    return _solver(mesh, metric).field(src, d0, lim)

@@ -14,6 +14,11 @@ vertices on the iso-parameter segment between the Greville points of two sources
 other on the net. On a flat plane a straight row of boundary control points is then a straight
 seed line, and the weights are exact (the patent's FIG. 5C).
 
+With ``exact=True`` the same seeds go to the tessellation's exact solver
+(:class:`falloff.engine.windows.WindowMarcher`, the ``"exact"`` metric) in place of fast
+marching: the seed lines, iso-segments of the tessellation at zero start distance, are then
+polyline sources, and the distance is the exact shortest path over the tessellation.
+
 The fronts are not kept out of a region's interior (the ``regions``/``blocked`` arguments of a
 mesh front): on a continuous surface a path into a region meets that region's boundary first,
 so blocking changes only the cost, and the tessellation is small.
@@ -28,6 +33,7 @@ import numpy as np
 from .cvnet import weld_labels
 from .fmm import Marcher
 from .mesh import DegenerateFacesWarning, Mesh
+from .windows import WindowMarcher
 
 
 def grid_faces(mu: int, mv: int) -> np.ndarray:
@@ -60,9 +66,12 @@ class GrevilleMarcher:
     iu, iv : (nu,), (nv,) int64
         Grid row and column of each control point's Greville point.
     name : str
+    exact : bool
+        Exact distances over the tessellation (window propagation) in place of fast marching.
     """
 
-    def __init__(self, points: np.ndarray, iu: np.ndarray, iv: np.ndarray, name: str = "surface") -> None:
+    def __init__(self, points: np.ndarray, iu: np.ndarray, iv: np.ndarray, name: str = "surface",
+                 exact: bool = False) -> None:
         mu, mv, _ = points.shape
         flat = points.reshape(-1, 3)
         # A closed surface (seam) or a pole evaluates to the same place from several grid vertices:
@@ -83,7 +92,7 @@ class GrevilleMarcher:
         self._n = self._nu * self._nv
         # tessellation vertex of each control point's Greville point, C order
         self.cv_vertex = self._label[(self._iu[:, None] * self._mv + self._iv[None, :]).ravel()]
-        self._marcher: Marcher = self.mesh.marcher
+        self._marcher: Marcher | WindowMarcher = self.mesh.window_marcher if exact else self.mesh.marcher
 
     def seeds(self, sources: np.ndarray, initial: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Tessellation vertices (and start distances) standing for a set of source control points.

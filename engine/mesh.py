@@ -26,6 +26,7 @@ from .errors import EmptyMeshError, MeshError, MeshFileError
 from .fmm import EdgeMarcher, Marcher
 from .graph import EdgeGraph
 from .meshfile import read_mesh_file
+from .windows import WindowMarcher
 
 #: Meshes shipped inside the package (``Mesh.example(name)``).
 EXAMPLES = ("spot",)
@@ -387,6 +388,11 @@ class Mesh(EdgeGraph):
     def marcher(self):
         """The surface metric's reusable front solver (:class:`falloff.engine.fmm.Marcher`)."""
         return Marcher(self._vertices, self._faces, self.vertex_faces)
+
+    @cached_property
+    def window_marcher(self) -> WindowMarcher:
+        """The "exact" metric's reusable solver (:class:`falloff.engine.windows.WindowMarcher`)."""
+        return WindowMarcher(self._vertices, self._faces)
 
     @cached_property
     def edge_marcher(self):

@@ -184,6 +184,11 @@ class NurbsSurface(Parametric):
         vs, iv = distance_parameters(self._knots[1], self._degree[1])
         return GrevilleMarcher(self.evaluate_grid(us, vs), iu, iv, name=self.name)
 
+    def _exact_front(self) -> GrevilleMarcher:
+        us, iu = distance_parameters(self._knots[0], self._degree[0])
+        vs, iv = distance_parameters(self._knots[1], self._degree[1])
+        return GrevilleMarcher(self.evaluate_grid(us, vs), iu, iv, name=self.name, exact=True)
+
     def _net_edges(self) -> np.ndarray:
         # the net's rows and columns, and zero-length links between CVs at the same place (a seam)
         return np.concatenate([grid_edges(*self.shape), coincident_pairs(self.points)])

@@ -200,7 +200,8 @@ class Parametric:
     @cached_property
     def net(self) -> ControlNet:
         """The control points with their net, as a Deformer weighs them (:class:`ControlNet`)."""
-        return ControlNet(self.points, self._net_edges(), self._net_cells(), self._surface_front, name=self.name)
+        return ControlNet(self.points, self._net_edges(), self._net_cells(), self._surface_front, name=self.name,
+                          exact_marcher=self._exact_front)
 
     def _net_edges(self) -> np.ndarray:
         raise NotImplementedError
@@ -210,6 +211,9 @@ class Parametric:
 
     def _surface_front(self) -> Any:
         raise NotImplementedError
+
+    #: Builds the "exact" front (None: the "surface" front is already exact, as a curve's arc length).
+    _exact_front: Any = None
 
     def with_points(self, points: Any) -> Any:
         """The same model (degree, knots, rational weights) with new control points (n, 3)."""

@@ -66,7 +66,7 @@ class RigEdits:
             d.falloff = falloff
 
     def set_metric(self, key: str | int | Deformer, metric: str) -> None:
-        """Set the distance metric ("space", "edges" or "surface")."""
+        """Set the distance metric ("space", "edges", "surface" or "exact")."""
         d = self._editable(key, "metric")
         with self.transaction(f"metric {d.name}"):
             d.metric = metric

@@ -15,7 +15,7 @@ from scipy.spatial import ConvexHull
 
 from .geometry import cylinder_strip, grid, point_to_polyline, strip, thin_disk
 
-METRICS = ("space", "edges", "surface")
+METRICS = ("space", "edges", "surface", "exact")
 
 
 @pytest.mark.parametrize("metric", METRICS)
@@ -195,6 +195,9 @@ def test_nothing_painted_gives_zero_weights(fig5c_strip):
 
 def test_to_dict_round_trip_and_fingerprint(fig5c_strip):
     mesh, row = fig5c_strip
+    exact = Deformer("chin", focal=row >= 55, falloff=(row > 10) & (row < 55), metric="exact")
+    back = Deformer.from_dict(json.loads(json.dumps(exact.to_dict())))
+    assert back.metric == "exact" and np.array_equal(back.weights(mesh), exact.weights(mesh))
     d = Deformer("brow", focal=row >= 55, falloff=(row > 10) & (row < 55), metric="edges",
                  warp=Warp.custom([(0, 0), (0.4, 0.2), (1, 1)]), max_weight=0.9, min_weight=0.1,
                  offsets={3: 0.05}, overrides={4: 0.5}, position=(0, 1, 0))
@@ -240,6 +243,37 @@ def test_real_mesh_weights_match_exact_geodesic_weights(real_mesh):
     w_exact = d_fo / (d_fc + d_fo)
     # the peer measures to boundary vertices, we to the boundary polyline: close, not identical
     assert np.abs(ev.weights[falloff] - w_exact[falloff]).mean() < 0.02
+
+
+def test_exact_metric_weights_on_homer_lie_between_the_bounds(real_mesh):
+    """metric="exact": each distance lies between two independent bounds, and the fast front is near.
+
+    The exact distance to a boundary polyline is at least the straight line to it ("space", a
+    closed form) and at most pygeodesic's exact distance to the polyline's vertices alone (a
+    subset of the polyline)."""
+    import pygeodesic.geodesic as geodesic
+
+    m = real_mesh("homer")
+    d = distance_field(m, [300], "surface")
+    r = np.quantile(d[np.isfinite(d)], 0.15)
+    focal, falloff = d < 0.3 * r, (d >= 0.3 * r) & (d < r)
+    ev = Deformer("x", focal=focal, falloff=falloff, metric="exact", warp=Warp.linear()).evaluate(m)
+    sp = Deformer("s", focal=focal, falloff=falloff, metric="space", warp=Warp.linear()).evaluate(m)
+    fast = Deformer("f", focal=focal, falloff=falloff, metric="surface", warp=Warp.linear()).evaluate(m)
+    peer = geodesic.PyGeodesicAlgorithmExact(m.vertices, m.faces)
+    tol = 1e-9 * m.scale
+    for mine, line, boundary in ((ev.d_focal, sp.d_focal, ev.regions.focal_boundary),
+                                 (ev.d_falloff, sp.d_falloff, ev.regions.falloff_boundary)):
+        vertex_only, _ = peer.geodesicDistances(np.flatnonzero(boundary).astype(np.int32), None)
+        assert np.all(mine[falloff] >= line[falloff] - tol)
+        assert np.all(mine[falloff] <= vertex_only[falloff] + tol)
+    w = ev.weights
+    assert np.isfinite(w).all() and w.min() >= 0 and w.max() <= 1
+    assert np.all(w[focal] == 1.0) and np.all(w[~focal & ~falloff] == 0.0)
+    # the fast front is near, not equal (measured: mean |W_surface - W_exact| 0.71% over this
+    # falloff region; fandisk's test above bounds the front's weights at 2% of exact geodesics)
+    diff = np.abs(fast.weights[falloff] - w[falloff])
+    assert 0 < diff.mean() < 0.01
 
 
 # ---------------------------------------------------------------------- properties

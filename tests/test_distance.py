@@ -1,4 +1,4 @@
-"""Distances by all three metrics against closed forms and peer libraries."""
+"""Distances by all four metrics against closed forms and peer libraries."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import pygeodesic.geodesic as geodesic
 import pytest
 import scipy.sparse.csgraph as csgraph
 from falloff.engine import Mesh, MetricError, RegionError, distance_field
-from falloff.engine.distance import distances_at
+from falloff.engine.distance import distances_at, metric_name
 from falloff.engine.regions import boundary_mask
 
-from .geometry import cylinder_strip, great_circle, grid, icosphere, strip
+from .geometry import cylinder_strip, great_circle, grid, icosphere, jittered_square, strip
 
 
 @pytest.fixture(scope="module")
@@ -19,7 +19,7 @@ def sphere40k():
     return Mesh(V, F)
 
 
-@pytest.mark.parametrize("metric", ["space", "edges", "surface"])
+@pytest.mark.parametrize("metric", ["space", "edges", "surface", "exact"])
 def test_flat_strip_distance_to_a_row(metric):
     V, F, col, row = strip()
     m = Mesh(V, F)
@@ -144,7 +144,7 @@ def test_initial_distances_offset_the_sources():
 def test_distances_at_targets_equal_the_full_field(real_mesh):
     m = real_mesh("fandisk")
     targets = np.arange(0, m.n_vertices, 7)
-    for metric in ("space", "edges", "surface"):
+    for metric in ("space", "edges", "surface", "exact"):
         full = distance_field(m, [10, 20], metric)
         part = distances_at(m, np.array([10, 20]), targets, metric)
         assert np.allclose(part, full[targets])
@@ -153,8 +153,12 @@ def test_distances_at_targets_equal_the_full_field(real_mesh):
 def test_metric_errors():
     V, F, _, _ = grid(3, 3)
     m = Mesh(V, F)
-    with pytest.raises(MetricError, match="'space'"):
+    with pytest.raises(MetricError, match="'space'") as err:
         distance_field(m, [0], "manhattan")
+    for name in ("'space'", "'edges'", "'surface'", "'exact'"):  # the message names every choice
+        assert name in str(err.value)
+    with pytest.raises(MetricError, match="point cloud"):
+        distance_field(Mesh(V), [0], "exact")
     cloud = Mesh(V)
     with pytest.raises(MetricError, match="point cloud"):
         distance_field(cloud, [0], "surface")
@@ -163,3 +167,45 @@ def test_metric_errors():
         distance_field(m, [9], "surface")
     # the patent's own names work too
     assert np.allclose(distance_field(m, [0], "across surface"), distance_field(m, [0], "surface"))
+
+
+def test_exact_equals_pygeodesic_exact_on_a_shared_mesh(real_mesh):
+    m = real_mesh("spot")
+    src = np.array([5, 1200, 2500])
+    part = np.flatnonzero(np.isin(m.components, m.components[src])).astype(np.int32)
+    peer = np.full(m.n_vertices, np.inf)
+    peer[part], _ = geodesic.PyGeodesicAlgorithmExact(m.vertices, m.faces).geodesicDistances(
+        src.astype(np.int32), part)
+    d = distance_field(m, src, "exact")
+    assert np.array_equal(np.isfinite(d), np.isfinite(peer))
+    ok = np.isfinite(peer)
+    np.testing.assert_allclose(d[ok], peer[ok], rtol=1e-9, atol=1e-12 * m.scale)
+    # the fast front is close but not equal: the two metrics are different solvers
+    fast = distance_field(m, src, "surface")
+    assert 0 < np.abs(fast[ok] - peer[ok]).max()
+
+
+def test_exact_on_a_flat_jittered_mesh_is_the_straight_line_to_a_painted_region():
+    # flat and convex: the shortest path over the faces is the straight line to the region's
+    # boundary polyline (its vertices and the edges joining them), measured here by hand
+    m = Mesh(*jittered_square(0.05, 0.35, 4))
+    inside = np.linalg.norm(m.vertices[:, :2] - [0.45, 0.55], axis=1) < 0.22
+    line = np.flatnonzero(boundary_mask(m, inside, ~inside))
+    on = np.zeros(m.n_vertices, dtype=bool)
+    on[line] = True
+    seg = m.edges[on[m.edges[:, 0]] & on[m.edges[:, 1]]]
+    assert len(seg) >= len(line) - 1
+    A, B = m.vertices[seg[:, 0]], m.vertices[seg[:, 1]]
+    P = m.vertices[:, None, :]
+    t = np.clip(np.einsum("nki,ki->nk", P - A, B - A) / np.einsum("ki,ki->k", B - A, B - A), 0, 1)
+    want = np.linalg.norm(P - (A + t[..., None] * (B - A)), axis=2).min(axis=1)
+    d = distance_field(m, line, "exact")
+    np.testing.assert_allclose(d, want, rtol=1e-9, atol=1e-12)
+    part = distances_at(m, line, np.arange(0, m.n_vertices, 5), "exact", limit=0.1)
+    np.testing.assert_allclose(part, np.where(want[::5] <= 0.1, want[::5], np.inf), rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("spelling", ["exact", "Exact Geodesic", " exact surface ", "across surface, exact"])
+def test_the_exact_metric_spellings(spelling):
+    assert metric_name(spelling) == "exact"
+    assert metric_name("geodesic") == "surface"  # geodesic stays the fast front

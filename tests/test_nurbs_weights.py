@@ -89,6 +89,31 @@ def test_half_cylinder_surface_distance_to_one_control_point():
     assert np.allclose(d, want, rtol=1e-4, atol=1e-9)
 
 
+def test_exact_metric_on_control_points_measures_across_the_evaluated_surface():
+    """metric="exact" on a NURBS surface: the exact geodesic on its tessellation between Greville
+    points; on a curve: the arc length, as "surface" (already exact)."""
+    R = 1.5
+    srf, k, theta = half_cylinder(radius=R, arcs=4, length=1.0, rows=3)
+    z = srf.greville_points()[:, 2]
+    src = int(np.flatnonzero((k == 0) & (z == 0))[0])
+    d = distance_field(srf, [src], "exact")
+    want = np.hypot(R * theta[k], z)  # the geodesic on a cylinder
+    assert np.allclose(d, want, rtol=1e-4, atol=1e-9)
+    # a straight row of boundary CVs on a flat plane is a straight seed line: FIG. 5C's fractions
+    plane, row = flat_plane()
+    lin = Warp.linear()
+    w = Deformer("x", focal=row >= 60, falloff=(row > 0) & (row < 60), metric="exact", warp=lin).weights(plane)
+    inner = (row >= 3) & (row <= 57)  # uniform cubic: Greville point = control point there
+    assert np.allclose(w[inner], row[inner] / 60, atol=1e-9)
+    assert np.allclose(w[row == 20], 1 / 3, atol=1e-9)
+    crv, th = circle_arc_curve(radius=2.0, arcs=3, angle=np.pi)
+    n = len(th) - 1
+    kk = np.arange(n + 1)
+    ev = Deformer("c", focal=kk == n, falloff=(kk > 0) & (kk < n), metric="exact", warp=lin).evaluate(crv)
+    fo = (kk > 0) & (kk < n)
+    assert np.allclose(ev.d_falloff[fo], 2.0 * th[fo], rtol=1e-12)
+
+
 def test_curve_surface_metric_is_arc_length():
     R = 2.0
     crv, theta = circle_arc_curve(radius=R, arcs=3, angle=np.pi)

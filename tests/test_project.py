@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from falloff.engine import Deformer, Mesh, ProjectFileError
+from falloff.engine import Deformer, Mesh, ProjectFileError, Warp
 from falloff.engine.io.project import project_info, read_blended, read_record, write_record
 from falloff.engine.io.schema import MESH_SCHEMA
 from falloff.engine.record import DeformerRecord, RigRecord
@@ -68,3 +68,17 @@ def test_an_existing_file_that_is_not_a_project_is_kept_unless_overwritten(tmp_p
     assert p.read_text() == "my notes"
     write_record(_record(), p, overwrite=True)
     assert read_record(p).blend == "anchor"
+
+
+def test_a_deformer_with_the_exact_metric_saves_and_opens(tmp_path):
+    v, f, col, row = grid(5, 5)
+    mesh = Mesh(v, f, name="sheet")
+    d = Deformer("x", focal=row == 4, falloff=(row > 0) & (row < 4), metric="exact geodesic", warp=Warp.linear())
+    w = d.weights(mesh)
+    p = tmp_path / "x.falloff"
+    rec = DeformerRecord(d, "#ff0000", False, False, w, d.fingerprint())
+    write_record(RigRecord(mesh, "normalize", (rec,), w[:, None]), p)
+    got = read_record(p).deformers[0]
+    assert got.deformer.metric == "exact"
+    np.testing.assert_array_equal(got.deformer.weights(mesh), w)
+    np.testing.assert_allclose(w, row / 4, atol=1e-12)  # a flat sheet: the straight-line fraction
