@@ -131,3 +131,17 @@ def test_a_long_deformer_list_scrolls_inside_its_box():
     panel = DeformerPanel(Recorder())
     assert panel.rows.layout.max_height == "168px"
     assert panel.rows.layout.overflow in ("auto", "hidden auto")
+
+
+def test_choosing_exact_in_the_chooser_sets_the_deformers_metric(editor):
+    # the chooser offers the exact solver under a name a rigger reads, and says it is slower
+    label = dict((v, k) for k, v in METRICS)["exact"]
+    assert "exact" in label.lower() and "slow" in label.lower()
+    assert "exact" in editor.panel.metric.tooltip and "slower" in editor.panel.metric.tooltip
+    editor.panel.metric.value = "exact"
+    assert editor.rig["d"].metric == "exact"
+    editor.undo()  # the choice is one edit, undone as any other
+    assert editor.rig["d"].metric == "surface" and editor.panel.metric.value == "surface"
+    editor.rig.set_metric("d", "exact surface")  # what the chooser does, a script does too
+    editor.wait()
+    assert editor.rig["d"].metric == "exact" and editor.panel.metric.value == "exact"

@@ -100,7 +100,7 @@ class DeformerActions:
             self._guard(lambda: self.rig.set_locked(name, locked))
 
     def set_metric(self, metric: str) -> None:
-        """Set the active deformer's distance metric ("space", "edges" or "surface")."""
+        """Set the active deformer's distance metric ("space", "edges", "surface" or "exact")."""
         if self.active is not None:
             with self.lock:
                 self._guard(lambda: self.rig.set_metric(self.active, metric))

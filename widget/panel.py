@@ -10,7 +10,18 @@ from typing import Any
 
 import ipywidgets as W
 
-METRICS = (("Across surface", "surface"), ("Along edges", "edges"), ("Through space", "space"))
+METRICS = (
+    ("Across surface", "surface"),
+    ("Across surface, exact (slow)", "exact"),
+    ("Along edges", "edges"),
+    ("Through space", "space"),
+)
+#: What the metric chooser's tooltip says about each choice.
+METRIC_TIPS = (
+    "Distance: across surface (fast marching, a fraction of a percent from exact on average); "
+    "across surface, exact (the exact shortest path over the faces, several times slower: for "
+    "baking or checking the weights); along edges; through space"
+)
 CONTROLS = (
     ("None", "none"),
     ("Joint (matrix)", "matrix"),
@@ -58,7 +69,12 @@ class DeformerPanel:
         self.name.observe(self._on_name, names="value")
 
         self.metric = W.Dropdown(
-            options=METRICS, value="surface", description="Distance", style=_LABEL, layout=W.Layout(width="260px")
+            options=METRICS,
+            value="surface",
+            description="Distance",
+            tooltip=METRIC_TIPS,
+            style=_LABEL,
+            layout=W.Layout(width="260px"),
         )
         self.max_weight = W.FloatSlider(
             value=1.0,
