@@ -70,6 +70,12 @@ def run_mesh(mesh, is_sphere: bool, full: bool) -> list[list[object]]:
     pre = 1000 * (time.perf_counter() - t)
     q, _ = timed(lambda: distance_field(fresh, b, "surface"))
     add("falloff surface (fast marching, source tracking)", pre, q, distance_field(fresh, [seed], "surface"))
+    if n <= 200_000 or full:  # the exact metric: seconds a field at 655k
+        t = time.perf_counter()
+        _ = fresh.window_marcher
+        pre = 1000 * (time.perf_counter() - t)
+        q, _ = timed(lambda: distance_field(fresh, b, "exact"), repeat=3)
+        add("falloff exact (window propagation)", pre, q, distance_field(fresh, [seed], "exact"))
     t = time.perf_counter()
     _ = fresh.edge_marcher
     pre = 1000 * (time.perf_counter() - t)
