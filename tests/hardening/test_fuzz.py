@@ -38,7 +38,7 @@ SETTINGS = settings(
     database=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much],
 )
-METRICS = ("space", "edges", "surface")
+METRICS = ("space", "edges", "surface", "exact")
 
 
 pytestmark = [

@@ -17,7 +17,7 @@ from scipy.sparse.csgraph import dijkstra
 from ..geometry import MESHES
 from ..processes import deadline
 
-METRICS = ("space", "edges", "surface")
+METRICS = ("space", "edges", "surface", "exact")
 LIN = Warp.linear()
 
 pytestmark = pytest.mark.watchdog(120)
