@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from falloff.engine import Rig
 from falloff.engine.bake import BakeItem, BakeResult, bake_item, deformer_groups, finish_split, plan, weigh_deformers
@@ -77,3 +78,20 @@ def test_finish_split_refuses_a_block_of_the_wrong_shape(project, tmp_path):
     done = finish_split(item.to_dict(), prepared["staging"], prepared["key"], prepared, groups, *blocks)
     assert done["status"] == "failed" and "expected (81, 1)" in done["error"]
     assert not os.path.exists(item.output("npz"))
+
+
+def test_a_project_with_an_exact_deformer_bakes_its_exact_weights(tmp_path):
+    rig = two_sided_grid_rig(9, "normalize", False)
+    p = tmp_path / "exact.falloff"
+    rig.set_metric("right", "exact")
+    rig.save(p)
+    (item,) = plan([p], tmp_path / "out", "npz")
+    done = BakeResult.from_dict(bake_item(item))
+    assert done.status == "baked"
+    w, names = read_weights(item.output("npz"))
+    assert Rig.open(p)["right"].metric == "exact"
+    # a flat grid: the exact surface distance is the straight line, so "space" (a closed form)
+    # must give the same weights
+    rig.set_metric("right", "space")
+    np.testing.assert_allclose(w, rig.weights(), atol=1e-12)
+    assert names == rig.names

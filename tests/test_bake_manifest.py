@@ -24,7 +24,10 @@ def test_content_key_follows_what_changes_the_weights(tmp_path):
     assert content_key(rig, ("npz",)) != k
     rig.set_locked("left", True)
     rig.set_metric("right", "space")
-    assert content_key(rig, ("npz",)) != k
+    k_space = content_key(rig, ("npz",))
+    assert k_space != k
+    rig.set_metric("right", "exact")  # the exact solver's weights are baked again, not reused
+    assert content_key(rig, ("npz",)) not in (k, k_space)
 
 
 def test_file_digest_is_the_sha256_of_the_bytes(tmp_path, raises):
