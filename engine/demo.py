@@ -18,7 +18,7 @@ def main() -> None:
     d = distance_field(mesh, [seed], "surface")
     focal, falloff = d < 0.08, (d >= 0.08) & (d < 0.35)
     print(f"{mesh}: focal {focal.sum()} vertices, falloff {falloff.sum()} vertices")
-    for metric in ("space", "edges", "surface"):
+    for metric in ("space", "edges", "surface", "exact"):
         deformer = Deformer("head", focal=focal, falloff=falloff, metric=metric, warp=Warp.linear())
         t = time.perf_counter()
         w = deformer.weights(mesh)

@@ -26,8 +26,8 @@ def test_the_demo_prints_the_ratio_of_distances(capsys):
     ring = falloff & (d > 0.2) & (d < 0.22)
     r1, r2 = d[focal].max(), d[falloff].max()
     expect = float(np.mean((r2 - d[ring]) / (r2 - r1)))
-    means = dict(re.findall(r"(space|edges|surface)\s+mean weight on the ring [^:]*: ([0-9.]+)", out))
-    assert sorted(means) == ["edges", "space", "surface"]
+    means = dict(re.findall(r"(space|edges|surface|exact)\s+mean weight on the ring [^:]*: ([0-9.]+)", out))
+    assert sorted(means) == ["edges", "exact", "space", "surface"]
     for metric, m in means.items():
         assert abs(float(m) - expect) < 0.04, (metric, m, expect)
     (hist,) = re.findall(r"per fifth of \[0, 1\]: \[([0-9, ]+)\]", out)
