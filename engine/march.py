@@ -35,90 +35,6 @@ def _fan_angles(bax, bay, bbx, bby, seg, l, thuv):
     return pa, pb
 
 
-@njit(cache=True)
-def offer(u, k, l, ju, best, bsid, boff, bex, bline, passed, seg, bax, bay, bbx, bby, dist, off, sid, ra, pa, rb,
-          pb, wv, ex, near, line, state, sec_f, sec_i, th, wg, flat, touched, n_touched, heap):
-    """Offer ``u`` a path of length ``best`` to feature ``bsid``, laid in the frame of face
-    ``(v, u, w)`` (v at the origin, u = (l, 0); A = (bax, bay), B = (bbx, bby)).
-
-    The shortest offer becomes u's feature (queued); an exact offer from another feature that
-    loses, or the feature it replaces, becomes u's second feature where u's fan is flat (there
-    its angle places it again with no second corner). Returns (touched, n_touched, reopened).
-    """
-    su = state[u]
-    reopened = False
-    primary = True
-    if su >= 2:
-        # A settled vertex offered a shorter path is queued again, but only for an exact
-        # feature (placed through flat fans): on a curved surface two vertices could
-        # otherwise keep shortening each other's approximate unfolding.
-        if not bex or not best < dist[u] * (1.0 - 1e-12):
-            primary = False
-        else:
-            state[u] = 3
-            reopened = True
-    elif best < dist[u] * (1.0 - 1e-12):
-        if su == 0:
-            sec_f[u, 0] = _INF
-        touched, n_touched = touch(touched, n_touched, state, u)
-    elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid > sid[u]))):
-        # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
-        # feature (as in better). So a mesh scaled by 1e6 gives the same.
-        primary = False
-    fan_ok = ju >= 0 and wg[ju] >= 0 and flat[wg[ju]]
-    if not primary:
-        if bex and fan_ok and bsid != sid[u] and best < sec_f[u, 0] * (1.0 - 1e-12):
-            sec_f[u, 0] = best
-            sec_f[u, 1] = boff
-            sec_f[u, 2] = np.sqrt((bax - l) ** 2 + bay * bay)
-            sec_f[u, 4] = np.sqrt((bbx - l) ** 2 + bby * bby) if seg else sec_f[u, 2]
-            sec_f[u, 3], sec_f[u, 5] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
-            sec_i[u, 0] = bsid
-            sec_i[u, 1] = wg[ju]
-            sec_i[u, 2] = 1 if bline else 0
-            if su >= 2 and _REQUEUE_SECOND:
-                # settled: its second feature must still reach the neighbours beyond it
-                state[u] = 3
-                reopened = True
-                heapq.heappush(heap, (dist[u], u))
-        return touched, n_touched, reopened
-    if sec_i[u, 0] == bsid:
-        sec_f[u, 0] = _INF
-    if bsid != sid[u] and dist[u] < sec_f[u, 0] and ex[u] and wv[u] >= 0 and flat[wv[u]]:
-        # the feature replaced stays as the second one
-        sec_f[u, 0] = dist[u]
-        sec_f[u, 1] = off[u]
-        sec_f[u, 2] = ra[u]
-        sec_f[u, 3] = pa[u]
-        sec_f[u, 4] = rb[u]
-        sec_f[u, 5] = pb[u]
-        sec_i[u, 0] = sid[u]
-        sec_i[u, 1] = wv[u]
-        sec_i[u, 2] = 1 if line[u] else 0
-    dist[u] = best
-    near[u] = -1 if bex or bline else passed
-    line[u] = bline
-    off[u] = boff
-    ex[u] = bex
-    sid[u] = bsid
-    ra[u] = np.sqrt((bax - l) ** 2 + bay * bay)
-    if seg:
-        rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
-    else:
-        rb[u] = ra[u]
-        bbx = bax
-        bby = bay
-    # The fan angles are read only at flat fans (one-corner placement) and for exact
-    # features (the side hint): spare the arctangents elsewhere.
-    if ju >= 0 and wg[ju] >= 0 and (bex or flat[wg[ju]]):
-        wv[u] = wg[ju]
-        pa[u], pb[u] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
-    else:
-        wv[u] = -1
-    heapq.heappush(heap, (best, u))
-    return touched, n_touched, reopened
-
-
 @njit(cache=True, nogil=True)
 def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources,
            source_d, dist, off, sid, ra, pa, rb, pb, wv, ex, near, line, state, target, n_targets, limit, code, blocked,
@@ -412,28 +328,110 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                         bline = line[v]
                                         seg = is_seg
                                         bax, bay, bbx, bby = ax, ay, bx, by
-                touched, n_touched, again = offer(
-                    u, k, l, ju, best, bsid, boff, bex, bline, passed, seg, bax, bay, bbx, bby, dist, off, sid, ra,
-                    pa, rb, pb, wv, ex, near, line, state, sec_f, sec_i, th, wg, flat, touched, n_touched, heap)
-                reopened = reopened or again
-                if fl and sec_f[v, 0] < _INF and sec_i[v, 1] == wj and ju >= 0 and w != v and w != u and l > 0.0:
-                    # v's second feature (another source's front), placed by its angle in v's
-                    # flat fan as above: where two fronts meet, the one a vertex did not keep
-                    # still reaches the vertices beyond it that need it.
-                    s2 = sec_i[v, 0]
-                    is_seg = s2 >= n
-                    ok, ax, ay = polar(sec_f[v, 2], sec_f[v, 3], th[j, k], wrap[wj])
-                    bx, by = ax, ay
-                    if ok and is_seg:
-                        ok, bx, by = polar(sec_f[v, 4], sec_f[v, 5], th[j, k], wrap[wj])
-                    if ok:
+                # The offers to u: the path found above, then v's second feature (another
+                # source's front), placed by its angle in v's flat fan as above: where two fronts
+                # meet, the one a vertex did not keep still reaches the vertices beyond it that
+                # need it. Written here, not called: a call per neighbour passing the front's 20
+                # arrays (reference-counted each time) made the front 5-10x slower, and numba
+                # cannot inline a call of more than 30 arguments (bench/README.md, "The edit path").
+                for o in range(2):
+                    if o == 1:
+                        if not (fl and sec_f[v, 0] < _INF and sec_i[v, 1] == wj and ju >= 0 and w != v and w != u
+                                and l > 0.0):
+                            break
+                        s2 = sec_i[v, 0]
+                        is_seg = s2 >= n
+                        ok, ax, ay = polar(sec_f[v, 2], sec_f[v, 3], th[j, k], wrap[wj])
+                        bx, by = ax, ay
+                        if ok and is_seg:
+                            ok, bx, by = polar(sec_f[v, 4], sec_f[v, 5], th[j, k], wrap[wj])
+                        if not ok:
+                            break
                         cx, cy, which = nearest(is_seg, ax, ay, bx, by, l)
-                        if enters_face(k, l, qx, qy, cx, cy):
-                            cand = np.sqrt((cx - l) ** 2 + cy * cy) + sec_f[v, 1]
-                            touched, n_touched, again = offer(
-                                u, k, l, ju, cand, s2, sec_f[v, 1], True, sec_i[v, 2] != 0, -1, is_seg, ax, ay, bx,
-                                by, dist, off, sid, ra, pa, rb, pb, wv, ex, near, line, state, sec_f, sec_i, th, wg,
-                                flat, touched, n_touched, heap)
-                            reopened = reopened or again
+                        if not enters_face(k, l, qx, qy, cx, cy):
+                            break
+                        best = np.sqrt((cx - l) ** 2 + cy * cy) + sec_f[v, 1]
+                        bsid = s2
+                        boff = sec_f[v, 1]
+                        bex = True
+                        bline = sec_i[v, 2] != 0
+                        passed = -1
+                        seg = is_seg
+                        bax, bay, bbx, bby = ax, ay, bx, by
+                    # The offer of a path of length best to feature bsid, laid in the frame of face
+                    # (v, u, w) (v at the origin, u = (l, 0); A = (bax, bay), B = (bbx, bby)): the
+                    # shortest becomes u's feature (queued); an exact one from another feature that
+                    # loses, or the feature it replaces, becomes u's second feature where u's fan is
+                    # flat (there its angle places it again with no second corner).
+                    su = state[u]
+                    primary = True
+                    if su >= 2:
+                        # A settled vertex offered a shorter path is queued again, but only for an exact
+                        # feature (placed through flat fans): on a curved surface two vertices could
+                        # otherwise keep shortening each other's approximate unfolding.
+                        if not bex or not best < dist[u] * (1.0 - 1e-12):
+                            primary = False
+                        else:
+                            state[u] = 3
+                            reopened = True
+                    elif best < dist[u] * (1.0 - 1e-12):
+                        if su == 0:
+                            sec_f[u, 0] = _INF
+                        touched, n_touched = touch(touched, n_touched, state, u)
+                    elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid > sid[u]))):
+                        # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
+                        # feature (as in better). So a mesh scaled by 1e6 gives the same.
+                        primary = False
+                    fan_ok = ju >= 0 and wg[ju] >= 0 and flat[wg[ju]]
+                    if not primary:
+                        if bex and fan_ok and bsid != sid[u] and best < sec_f[u, 0] * (1.0 - 1e-12):
+                            sec_f[u, 0] = best
+                            sec_f[u, 1] = boff
+                            sec_f[u, 2] = np.sqrt((bax - l) ** 2 + bay * bay)
+                            sec_f[u, 4] = np.sqrt((bbx - l) ** 2 + bby * bby) if seg else sec_f[u, 2]
+                            sec_f[u, 3], sec_f[u, 5] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
+                            sec_i[u, 0] = bsid
+                            sec_i[u, 1] = wg[ju]
+                            sec_i[u, 2] = 1 if bline else 0
+                            if su >= 2 and _REQUEUE_SECOND:
+                                # settled: its second feature must still reach the neighbours beyond it
+                                state[u] = 3
+                                reopened = True
+                                heapq.heappush(heap, (dist[u], u))
+                        continue  # u keeps its feature
+                    if sec_i[u, 0] == bsid:
+                        sec_f[u, 0] = _INF
+                    if bsid != sid[u] and dist[u] < sec_f[u, 0] and ex[u] and wv[u] >= 0 and flat[wv[u]]:
+                        # the feature replaced stays as the second one
+                        sec_f[u, 0] = dist[u]
+                        sec_f[u, 1] = off[u]
+                        sec_f[u, 2] = ra[u]
+                        sec_f[u, 3] = pa[u]
+                        sec_f[u, 4] = rb[u]
+                        sec_f[u, 5] = pb[u]
+                        sec_i[u, 0] = sid[u]
+                        sec_i[u, 1] = wv[u]
+                        sec_i[u, 2] = 1 if line[u] else 0
+                    dist[u] = best
+                    near[u] = -1 if bex or bline else passed
+                    line[u] = bline
+                    off[u] = boff
+                    ex[u] = bex
+                    sid[u] = bsid
+                    ra[u] = np.sqrt((bax - l) ** 2 + bay * bay)
+                    if seg:
+                        rb[u] = np.sqrt((bbx - l) ** 2 + bby * bby)
+                    else:
+                        rb[u] = ra[u]
+                        bbx = bax
+                        bby = bay
+                    # The fan angles are read only at flat fans (one-corner placement) and for exact
+                    # features (the side hint): spare the arctangents elsewhere.
+                    if ju >= 0 and wg[ju] >= 0 and (bex or flat[wg[ju]]):
+                        wv[u] = wg[ju]
+                        pa[u], pb[u] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
+                    else:
+                        wv[u] = -1
+                    heapq.heappush(heap, (best, u))
     # Trial vertices never settled are beyond the stop: they are not part of the answer.
     return settled(touched, n_touched, state, dist, limit), n
