@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from common import machine, shared, table
+from common import before_mesh, machine, shared, table
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
@@ -31,12 +31,7 @@ sys.path.insert(0, str(HERE.parent))
 
 def _before(mesh):
     """The same mesh, its surface front swapped for the one before issue 11."""
-    import fmm_before
-    from falloff.engine import Mesh
-
-    old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
-    old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
-    return old
+    return before_mesh(mesh)
 
 
 def _no_strips(mesh):

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import machine, shared, sphere, table, timed
+from common import before_mesh, machine, shared, sphere, table, timed
 
 HERE = Path(__file__).resolve().parent
 
@@ -81,11 +81,9 @@ def section_edit(mesh, smoke: bool) -> str:
     heat_pre = 1000 * (time.perf_counter() - t)
     heat_ms, _ = timed(lambda: (heat.compute_distance_multisource(fc_b), heat.compute_distance_multisource(fo_b)), 5)
     # the surface front before issue 11 (bench/fmm_before.py), same mesh, same edits, same run
-    import fmm_before
     from falloff.engine import Mesh
 
-    old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
-    old.__dict__["marcher"] = fmm_before.Marcher(old.vertices, old.faces, old.vertex_faces)
+    old = before_mesh(mesh)
     # the same front without its strip updates (engine/strips.py), same run
     from falloff.engine.fmm import Marcher
 

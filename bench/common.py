@@ -73,3 +73,24 @@ def table(title: str, header: list[str], rows: list[list[object]]) -> str:
 
 def machine() -> str:
     return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, {date.today()}"
+
+
+def before_mesh(mesh):
+    """The same mesh with its surface front swapped for the one before issue 11
+    (bench/fmm_before.py, kept verbatim), given the ``at`` query the edit path now asks of a
+    front (answered from the old front's ``sparse``: the same settled distances, read at the
+    targets)."""
+    import fmm_before
+    from falloff.engine import Mesh
+
+    class Before(fmm_before.Marcher):
+        def at(self, sources, targets, limit=np.inf, regions=None, blocked=-1):
+            targets = np.asarray(targets, dtype=np.int64)
+            idx, vals = self.sparse(sources, None, targets, limit, regions, blocked)
+            out = np.full(mesh.n_vertices, np.inf)
+            out[idx] = vals
+            return out[targets]
+
+    old = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
+    old.__dict__["marcher"] = Before(old.vertices, old.faces, old.vertex_faces)
+    return old
