@@ -12,7 +12,7 @@ import ipywidgets as W
 
 METRICS = (
     ("Across surface", "surface"),
-    ("Across surface, exact (slow)", "exact"),
+    ("Exact surface (slow)", "exact"),
     ("Along edges", "edges"),
     ("Through space", "space"),
 )

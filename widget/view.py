@@ -133,7 +133,9 @@ class View:
         return (
             f"<b>{ed.point_name(r['vertex'])}</b> ({region}{', corrected' if corrected else ''}) &nbsp; "
             f"D_focal <b>{f(r['d_focal'])}</b> &nbsp; D_falloff <b>{f(r['d_falloff'])}</b> &nbsp; "
-            f"raw W <b>{f(r['raw'])}</b> &nbsp; warped W <b>{f(r['warped'])}</b><br>"
+            f"raw W <b>{f(r['raw'])}</b><br>"
+            # the second line, so the first fits a narrow viewport's width without being cut
+            f"warped W <b>{f(r['warped'])}</b> &nbsp; "
             f"<span style='color:#666'>final weight {f(r['weight'])} &nbsp; blended {f(r['blended'])}"
             f" &nbsp; [{ed.active}]</span>"
         )
