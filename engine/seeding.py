@@ -76,6 +76,8 @@ def _trace(T, L, twin, inc, th, wg, A, B, lab, f0, c0, phi, out_i, out_f, n):
         bx = lab[e] * np.cos(phi[e])
         by = lab[e] * np.sin(phi[e])
         la, lb, lo = L[f, c], L[f, (c + 2) % 3], L[f, (c + 1) % 3]
+        if not (la > 0.0 and lb > 0.0):
+            continue  # a face with coincident corners cannot be laid flat: no trace from it
         # A at the origin, its next corner on the x axis, the third above it (counter-clockwise)
         P[c, 0], P[c, 1] = 0.0, 0.0
         P[(c + 1) % 3, 0], P[(c + 1) % 3, 1] = la, 0.0
@@ -143,6 +145,9 @@ def _trace(T, L, twin, inc, th, wg, A, B, lab, f0, c0, phi, out_i, out_f, n):
             luw = L[g, j]
             lux = L[g, (j + 1) % 3]
             lxw = L[g, (j + 2) % 3]
+            if not luw > 0.0:
+                k = start  # a zero-length edge (coincident vertices): no trace past it
+                break
             ex, ey = (wx - ux) / luw, (wy - uy) / luw
             along = (lux * lux - lxw * lxw + luw * luw) / (2.0 * luw)
             up = np.sqrt(max(lux * lux - along * along, 0.0))

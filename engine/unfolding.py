@@ -92,8 +92,11 @@ def locate(ra, rb, wx, wy, lw, ux, uy, hint, hx, hy):
     """The point at distances ``ra`` from the origin (v) and ``rb`` from w: of the two, the one
     nearer (hx, hy) with ``hint`` (where v's fan angle puts it), else the one beyond vw from u.
 
-    Returns (ok, x, y); not ok when the two circles do not meet (the radii do not fit the face).
+    Returns (ok, x, y); not ok when the two circles do not meet (the radii do not fit the face)
+    or v and w coincide (a zero-length edge places nothing).
     """
+    if not lw > 0.0:
+        return False, 0.0, 0.0
     ex = wx / lw
     ey = wy / lw
     s = (ra * ra - rb * rb + lw * lw) / (2.0 * lw)

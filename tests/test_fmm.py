@@ -362,3 +362,25 @@ def test_several_queries_at_once_answer_as_each_alone(metric):
             for g, a in zip(got, alone, strict=True):
                 np.testing.assert_array_equal(g, a)
     assert np.isfinite(alone[0]).all() and np.isinf(alone[2]).any()
+
+
+def test_coincident_vertices_give_distances_not_a_division_by_zero():
+    # A 7 x 4 grid whose vertices 0 and 9 lie on their neighbours 1 and 10 (zero-length edges,
+    # zero-area faces: what a careless weld leaves; the fuzzer found it). Two corners at one
+    # point place no feature; the front goes on past them. Every vertex gets a finite distance
+    # no shorter than the straight line, from every single source and from the pair (0, 14).
+    xs, ys = np.meshgrid(np.arange(7) / 6, np.arange(4) / 3, indexing="ij")
+    V = np.c_[xs.ravel(), ys.ravel(), np.zeros(28)]
+    V[0], V[9] = V[1], V[10]
+    F = []
+    for i in range(6):
+        for j in range(3):
+            a, b = 4 * i + j, 4 * (i + 1) + j
+            F += [(a, b, b + 1), (a, b + 1, a + 1)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the zero-area faces are reported; they stay
+        mesh = Mesh(V, np.array(F))
+    for src in [[s] for s in range(28)] + [[0, 14]]:
+        d = distance_field(mesh, src, "surface")
+        assert np.isfinite(d).all()
+        assert (d >= distance_field(mesh, src, "space") - 1e-12).all()
