@@ -23,6 +23,8 @@ _PI = np.pi
 _RAYS = 8
 #: a settled vertex whose second feature improves is queued again to pass it on
 _REQUEUE_SECOND = True
+#: corners carrying adjacent polyline features place their shared end
+_SHARED = True
 
 
 
@@ -261,6 +263,49 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                         seg = False
                                         bsid = (sv - n) // n if which == 0 else (sv - n) % n
                                         bax, bay = cx, cy
+                        elif wset and _SHARED and off[w] == off[v] and (sv >= n or sw >= n):
+                            # The corners carry adjacent features of the polyline (a segment and
+                            # its end, or two segments with an end in common): both know their
+                            # radius to the shared end, which is placed from the two as a point.
+                            pv = -1
+                            pw = -1
+                            if sv >= n and sw >= n:
+                                va = (sv - n) // n
+                                vb = (sv - n) % n
+                                wa_ = (sw - n) // n
+                                wb_ = (sw - n) % n
+                                if va == wa_ or va == wb_:
+                                    pv = va
+                                elif vb == wa_ or vb == wb_:
+                                    pv = vb
+                                pw = pv
+                            elif sv >= n:
+                                if sw == (sv - n) // n or sw == (sv - n) % n:
+                                    pv = sw
+                                    pw = sw
+                            elif (sw - n) // n == sv or (sw - n) % n == sv:
+                                pv = sv
+                                pw = sv
+                            if pv >= 0:
+                                rv_ = ra[v] if sv < n or pv == (sv - n) // n else rb[v]
+                                rw_ = ra[w] if sw < n or pw == (sw - n) // n else rb[w]
+                                ok, ax, ay = locate(rv_, rw_, wx, wy, lw, l, 0.0, False, 0.0, 0.0)
+                                if ok:
+                                    cx, cy, which = nearest(False, ax, ay, ax, ay, l)
+                                    if enters_face(k, l, qx, qy, cx, cy):
+                                        r_u = np.sqrt((cx - l) ** 2 + cy * cy)
+                                        if r_u >= straight_line(xyz, u, pv, n) * (1.0 - 1e-12):
+                                            cand = r_u + off[v]
+                                            if better(cand, False, pv, best, bex, bsid):
+                                                best = cand
+                                                den = wx * cy - wy * (cx - l)
+                                                passed = v if den == 0.0 or abs(2.0 * l * cy) < abs(den) else w
+                                                boff = off[v]
+                                                bex = False
+                                                bsid = pv
+                                                bline = line[v]
+                                                seg = False
+                                                bax, bay, bbx, bby = ax, ay, ax, ay
                         if fl and on_line:
                             # Every polyline segment v-x at v, placed by x's angle in v's flat fan:
                             # a segment whose own faces hold only sources (a boundary two vertices

@@ -384,3 +384,27 @@ def test_coincident_vertices_give_distances_not_a_division_by_zero():
         d = distance_field(mesh, src, "surface")
         assert np.isfinite(d).all()
         assert (d >= distance_field(mesh, src, "space") - 1e-12).all()
+
+
+# A painted region's boundary as the source set (its vertices and the mesh edges joining two),
+# against the exact polyhedral distance to the same set (engine/windows.py, equal to pygeodesic
+# in tests/test_windows.py). Relative error beyond two mean edge lengths of the boundary. The
+# bounds are the measured values plus a margin (docs/DISTANCES.md, "Known limits": spot 1.41%,
+# p99 9.6%; homer 0.84%, p99 3.7%); before the shared-end placement (step 2) the front measured
+# spot 3.0%, p99 16.6% and homer 1.5%, p99 6.9%. Seed vertex, region fraction, mean, p99.
+BOUNDARY = {"spot": (100, 0.15, 0.017, 0.11), "homer": (2000, 0.10, 0.011, 0.05)}
+
+
+@pytest.mark.parametrize("name", sorted(BOUNDARY))
+def test_a_region_boundary_source_against_exact_distances(name):
+    mesh = _load(name)
+    seed, frac, mean, p99 = BOUNDARY[name]
+    around = distance_field(mesh, [seed], "exact")
+    ok = np.isfinite(around)
+    inside = ok & (around < np.quantile(around[ok], frac))
+    src = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+    exact = distance_field(mesh, src, "exact")
+    d = distance_field(mesh, src, "surface")
+    far = np.isfinite(exact) & (exact > 2 * mesh.edge_lengths.mean())
+    rel = np.abs(d[far] - exact[far]) / exact[far]
+    assert rel.mean() <= mean and np.quantile(rel, 0.99) <= p99, (rel.mean(), np.quantile(rel, 0.99))
