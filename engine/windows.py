@@ -27,7 +27,7 @@ from concurrent.futures import Executor
 import numpy as np
 from numba import njit
 
-from .window_kernels import _INF, SLOTS, _grow, _least, _useless, apex, lay, remember, trim
+from .window_kernels import _INF, SLOTS, _grow, _least, _relax, _useless, apex, lay, remember, trim
 
 __all__ = ["WindowMarcher"]
 
@@ -47,10 +47,10 @@ def _emit(F, Lh, Fok, code, blocked, vf_ptr, vf, v, d, W, WI, n_w, heap, dist, s
         k = (i + 1) % 3
         A = F[f, k]
         B = F[f, (k + 1) % 3]
-        touched, n_touched, found = _relax_edge(A, d + Lh[f, i], dist, state, touched, n_touched, pseudo, heap,
-                                                found, target)
-        touched, n_touched, found = _relax_edge(B, d + Lh[f, (i + 2) % 3], dist, state, touched, n_touched, pseudo,
-                                                heap, found, target)
+        touched, n_touched, found = _relax(A, d + Lh[f, i], dist, state, touched, n_touched, pseudo, heap,
+                                           found, target)
+        touched, n_touched, found = _relax(B, d + Lh[f, (i + 2) % 3], dist, state, touched, n_touched, pseudo,
+                                           heap, found, target)
         L = Lh[f, k]
         if not L > 0.0:
             continue
@@ -77,23 +77,6 @@ def _emit(F, Lh, Fok, code, blocked, vf_ptr, vf, v, d, W, WI, n_w, heap, dist, s
         heapq.heappush(heap, (_least(0, x, y, 0.0, 0.0, d, W[n_w, 0], W[n_w, 1]), n_w))
         n_w += 1
     return W, WI, n_w, touched, n_touched, found
-
-
-@njit(cache=True, nogil=True, inline="always")
-def _relax_edge(v, d, dist, state, touched, n_touched, pseudo, heap, found, target):
-    if d < dist[v]:
-        if state[v] & 1 == 0:
-            state[v] |= 1
-            if n_touched == len(touched):
-                touched = np.concatenate((touched, np.empty(len(touched), dtype=np.int64)))
-            touched[n_touched] = v
-            n_touched += 1
-            if target[v]:
-                found += 1
-        dist[v] = d
-        if pseudo[v] or state[v] & 4:
-            heapq.heappush(heap, (d, -v - 1))
-    return touched, n_touched, found
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -132,8 +115,8 @@ def propagate(F, Lh, Fok, e_ptr, e_he, he_e, vf_ptr, vf, pseudo, src, d0, seg_he
         state[src[s]] |= 4
     for s in range(len(src)):
         v = src[s]
-        touched, n_touched, found = _relax_edge(v, d0[s], dist, state, touched, n_touched, pseudo, heap, found,
-                                                target)
+        touched, n_touched, found = _relax(v, d0[s], dist, state, touched, n_touched, pseudo, heap, found,
+                                           target)
     for s in range(len(seg_he)):
         h = seg_he[s]
         A = F[h // 3, h % 3]
