@@ -85,6 +85,20 @@ def test_a_late_xy_sync_never_undoes_the_push_of_the_dragged_point():
     assert ed.last_touched == 3
 
 
+def test_a_late_xy_sync_with_the_dragged_point_in_place_changes_nothing():
+    # The CI race: the drag events put point 3 at 0.15 (pushing 1 and 2 down); then a sync that
+    # agrees on point 3 but still holds point 2 at its old 0.5. Applied whole, it made point 2 the
+    # moved one and pulled point 3 back up to 0.5.
+    ed = WarpCurveEditor()
+    ed.set_preset("custom")  # y = 0, 0.1, 0.5, 0.9, 1
+    ed.drag_point(3, 0.75, 0.15)
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.1, 0.15, 0.15, 1])
+    with ed.handles.hold_sync():
+        ed.handles.x, ed.handles.y = ed.points[:, 0], [0, 0.1, 0.5, 0.15, 1]
+    np.testing.assert_allclose(ed.points[:, 1], [0, 0.1, 0.15, 0.15, 1])
+    assert ed.last_touched == 3
+
+
 def test_add_and_remove_points():
     calls, cb = recorder()
     ed = WarpCurveEditor(on_change=cb)

@@ -309,12 +309,14 @@ class WarpCurveEditor:
             return
         synced = np.c_[x, y]
         t = self.last_touched
-        if t is not None and 0 <= t < len(shown) and np.any(np.abs(synced[t] - shown[t]) > 1e-12):
+        if t is not None and 0 <= t < len(shown):
             # The sync is a round trip behind the drag events: it still holds the neighbours the
-            # kernel has since pushed. Only the dragged point's position is news.
-            new = shown.copy()
-            new[t] = synced[t]
-            self._drag_to(new)
+            # kernel has since pushed. Only the dragged point's position is news; where that is
+            # where the point already is, the sync says nothing (its neighbours are stale).
+            if np.any(np.abs(synced[t] - shown[t]) > 1e-12):
+                new = shown.copy()
+                new[t] = synced[t]
+                self._drag_to(new)
         else:
             self._drag_to(synced)
 
