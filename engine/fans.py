@@ -9,7 +9,9 @@ run of faces around the vertex, laid flat. Built once per mesh (:func:`incidence
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from numba import njit
+from scipy.sparse.csgraph import connected_components
 
 _PI = np.pi
 _TWO_PI = 2.0 * np.pi
@@ -98,6 +100,46 @@ def _second_rays(owner, other, peer, wg, nxt, prv, alpha):
     return np.ascontiguousarray(out)
 
 
+def planes_only(faces: np.ndarray, owner: np.ndarray, wg: np.ndarray, flat: np.ndarray, n: int) -> np.ndarray:
+    """Flat fans only on the parts of the mesh where every fan is flat (a plane, cut convex).
+
+    A flat fan lets the march place a feature by its angle there with no second corner and call
+    the distance exact (:mod:`falloff.engine.march`): the straight line in the unfolding. Next to
+    a vertex that is not flat (a saddle, a cone, a reflex corner of a hole) that line may pass on
+    the wrong side of it, and the unfolded distance is then no path at all: on fandisk, flat fans
+    round a row of saddles carried the source's angle 33% short, below the straight line. A fan
+    cannot see that from its own corners (the line can pass a saddle several faces away), so the
+    fans of any connected part with one fan that is not flat are all taken as curved.
+
+    Parameters
+    ----------
+    faces : (m, 3) int64
+    owner : (k,) int64
+        The vertex of each incidence.
+    wg : (k,) int64
+        Each incidence's fan (-1: none).
+    flat : (fans,) bool
+        Whether each fan's own angles are those of a plane.
+    n : int
+        Number of vertices.
+
+    Returns
+    -------
+    (fans,) bool
+    """
+    if flat.all() or len(faces) == 0:
+        return flat
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    graph = sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n))
+    _, part = connected_components(graph, directed=False)
+    fan_part = np.zeros(len(flat), dtype=np.int64)
+    has = wg >= 0
+    fan_part[wg[has]] = part[owner[has]]
+    curved = np.zeros(part.max() + 1, dtype=bool)
+    curved[fan_part[~flat]] = True
+    return flat & ~curved[fan_part]
+
+
 def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: int) -> dict:
     """Per-incidence geometry (vertex v in face f) that the march reads instead of coordinates.
 
@@ -158,6 +200,7 @@ def incidences(faces: np.ndarray, lengths: np.ndarray, original: np.ndarray, n: 
     # int32 vertex and incidence indices: half the memory of the largest per-incidence arrays
     other = np.ascontiguousarray(np.stack([o1, o2], axis=1).astype(np.int32))
     th, wg, wrap, flat, nxt, prv = fans(ptr, other, alpha, dead)
+    flat = planes_only(f, owner, wg, flat, n)
     c2 = _second_rays(owner, other, peer, wg, nxt, prv, alpha)
     hmax = np.zeros(n)
     if len(owner):

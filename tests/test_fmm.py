@@ -191,6 +191,22 @@ def test_one_point_source_against_exact_geodesics(name):
     assert ours < np.mean(np.abs(plain[ok] - exact[ok]) / exact[ok])
 
 
+def test_a_mesh_flat_in_parts_carries_no_line_past_its_saddles():
+    # fandisk is flat in parts (a third of its fans), beside rows of saddle vertices. From vertex
+    # 4416 the angles carried through those flat fans (one-corner placement) put a line to the
+    # source past a row of saddles, where no such path exists: 3,896 vertices short, by up to 33%,
+    # 210 below the straight line, mean 2.1% (the one fan cannot see a saddle two faces away).
+    # Taken as curved, the mesh gets the face and strip updates: 0.095% mean, the shortest 1.4%.
+    mesh = _load("fandisk")
+    src = np.array([4416])
+    exact = _exact(mesh, src)
+    d = distance_field(mesh, src, "surface")
+    assert np.all(d >= distance_field(mesh, src, "space") - 1e-7 * mesh.scale)
+    ok = np.isfinite(exact) & (exact > 0)
+    rel = (d[ok] - exact[ok]) / exact[ok]
+    assert np.mean(np.abs(rel)) <= 0.003 and rel.min() > -0.02, (np.mean(np.abs(rel)), rel.min())
+
+
 @pytest.mark.parametrize("radius", [0.12, 0.23])
 def test_a_round_region_on_a_flat_grid_is_the_straight_line_to_its_boundary(radius):
     # A bent boundary polyline (a painted disk's boundary) on a flat grid: its segments, its
