@@ -48,7 +48,8 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     ``off`` (the distance at the point: a start offset, or a pseudo-source's own distance),
     the radii ``ra``, ``rb`` to the feature's points A and B (B = A for a point), and their
     angles ``pa``, ``pb`` in fan ``wv`` of the vertex, and ``near``: the corner its best path
-    passed nearest (a strip round it is tried before it is settled; -1: none), and ``line``:
+    passed nearest (strips round it and round the two corners beside it in its fan are tried
+    before it is settled; -1: none), and ``line``:
     whether its feature came from a boundary polyline (a segment, or the end one became; those
     fronts are not tried for strips: they cost an edit 1.3x, docs/DISTANCES.md). ``target``:
     vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
@@ -121,8 +122,15 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         if strips and near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
             # Before v is settled: a straight line to its point feature across several faces of
             # the fan of the corner its best line passed nearest (a strip; engine/strips.py).
-            cand = strip_pull(v, near[v], d, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
+            c0 = near[v]
+            cand = strip_pull(v, c0, d, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
                               state, rc, rs, rl)
+            for jn in range(ptr[v], ptr[v + 1]):
+                # and round the corners beside it in v's fan (the line may pass nearer those)
+                cn = np.int64(other[jn, 0] if other[jn, 1] == c0 else other[jn, 1] if other[jn, 0] == c0 else -1)
+                if cn >= 0 and cn != c0 and state[cn] >= 2:
+                    cand = min(cand, strip_pull(v, cn, min(d, cand), xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt,
+                                                prv, sid, off, ra, ex, state, rc, rs, rl))
             if cand < d * (1.0 - 1e-12):
                 d = cand
                 dist[v] = cand

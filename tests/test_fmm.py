@@ -155,11 +155,12 @@ def _exact(mesh: Mesh, sources: np.ndarray) -> np.ndarray:
 
 
 # Issue 11's targets against pygeodesic's exact polyhedral geodesics: several point sources mean
-# <= 0.5% and p99 <= 3%; one point source mean <= 0.3%. Where a mesh does not meet a target yet
-# its bound is the measured value plus a margin, so a regression still fails (docs/DISTANCES.md,
-# "Known limits"): one source homer 0.50%, cheburashka 0.39%.
+# <= 0.5% and p99 <= 3%; one point source mean <= 0.3%, from each of four source vertices (vertex
+# 0 and three drawn). Where a mesh does not meet a target yet its bound is the worst measured
+# value plus a margin, so a regression still fails (docs/DISTANCES.md, "Known limits"): one
+# source homer 0.22-0.45%, cheburashka 0.20-0.37%.
 SEVERAL = {"homer": (0.005, 0.03), "stanford-bunny": (0.005, 0.03), "spot": (0.005, 0.03), "fandisk": (0.005, 0.03)}
-ONE = {"homer": 0.0055, "spot": 0.003, "cheburashka": 0.0044, "fandisk": 0.003, "stanford-bunny": 0.003}
+ONE = {"homer": 0.0048, "spot": 0.003, "cheburashka": 0.004, "fandisk": 0.003, "stanford-bunny": 0.003}
 
 
 @pytest.mark.parametrize("name", sorted(SEVERAL))
@@ -182,13 +183,15 @@ def test_one_point_source_against_exact_geodesics(name):
     from falloff.engine.fmm import Marcher
 
     mesh = _load(name)
-    src = np.flatnonzero(mesh.components == np.argmax(mesh.component_sizes))[:1]
-    exact = _exact(mesh, src)
-    ok = np.isfinite(exact) & (exact > 0)
-    ours = np.mean(np.abs(distance_field(mesh, src, "surface")[ok] - exact[ok]) / exact[ok])
-    plain = Marcher(mesh.vertices, mesh.faces, strips=False).field(src)
-    assert ours <= ONE[name]
-    assert ours < np.mean(np.abs(plain[ok] - exact[ok]) / exact[ok])
+    big = np.flatnonzero(mesh.components == np.argmax(mesh.component_sizes))
+    plain = Marcher(mesh.vertices, mesh.faces, strips=False)
+    for s in [big[0], *np.random.default_rng(11).choice(big, 3, replace=False)]:
+        src = np.array([s])
+        exact = _exact(mesh, src)
+        ok = np.isfinite(exact) & (exact > 0)
+        ours = np.mean(np.abs(distance_field(mesh, src, "surface")[ok] - exact[ok]) / exact[ok])
+        assert ours <= ONE[name], (s, ours)
+        assert ours < np.mean(np.abs(plain.field(src)[ok] - exact[ok]) / exact[ok])
 
 
 def test_a_mesh_flat_in_parts_carries_no_line_past_its_saddles():
