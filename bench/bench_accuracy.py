@@ -5,7 +5,8 @@
 
 "before" is the surface front of issue 5 (bench/fmm_before.py, kept verbatim for this table);
 "now" is engine/fmm.py; "no strips" is the same front with its strip updates off
-(``Marcher(strips=False)``: the front as it was before them, engine/strips.py). Exact
+(``Marcher(strips=False)``: the front as it was before them, engine/strips.py), "strips round one
+corner" the strips as they were before they were tried round the corners beside it (``strips=1``). Exact
 references: pygeodesic's exact polyhedral geodesics (MMP) on the shared meshes, great circles
 on the spheres, the straight line on flat meshes. Sections:
 
@@ -34,13 +35,13 @@ def _before(mesh):
     return before_mesh(mesh)
 
 
-def _no_strips(mesh):
-    """The same mesh, its surface front without strip updates."""
+def _no_strips(mesh, strips: int = 0):
+    """The same mesh, its surface front without strip updates (``strips=1``: round one corner only)."""
     from falloff.engine import Mesh
     from falloff.engine.fmm import Marcher
 
     out = Mesh(mesh.vertices, mesh.faces, name=mesh.name)
-    out.__dict__["marcher"] = Marcher(out.vertices, out.faces, strips=False)
+    out.__dict__["marcher"] = Marcher(out.vertices, out.faces, strips=strips)
     return out
 
 
@@ -126,19 +127,27 @@ def section_sources(names, count: int, smoke: bool) -> str:
     for name in names:
         mesh = shared(name)
         old = _before(mesh)
+        one, plain = _no_strips(mesh, 1), _no_strips(mesh)
         big = np.flatnonzero(mesh.components == np.argmax(mesh.component_sizes))
-        src = np.random.default_rng(1).choice(big, count, replace=False) if count > 1 else big[:1]
-        exact = _exact(mesh, src)
-        now = _errors(distance_field(mesh, src, "surface"), exact)
-        flat = _errors(distance_field(_no_strips(mesh), src, "surface"), exact)
-        before = _errors(distance_field(old, src, "surface"), exact)
-        h = _heat(mesh, src)
-        heat = _errors(h, exact) if h is not None else (np.nan, np.nan)
-        rows.append([f"{name} ({mesh.n_vertices:,})", *now, *flat, *before, *heat])
+        if count > 1:
+            sets = [np.random.default_rng(1).choice(big, count, replace=False)]
+        else:
+            # vertex 0 and three drawn (tests/test_fmm.py, test_one_point_source_against_exact_geodesics)
+            sets = [np.array([s]) for s in [big[0], *np.random.default_rng(11).choice(big, 3, replace=False)]]
+        for src in sets[:1] if smoke else sets:
+            exact = _exact(mesh, src)
+            now = _errors(distance_field(mesh, src, "surface"), exact)
+            near = _errors(distance_field(one, src, "surface"), exact)
+            flat = _errors(distance_field(plain, src, "surface"), exact)
+            before = _errors(distance_field(old, src, "surface"), exact)
+            h = _heat(mesh, src)
+            heat = _errors(h, exact) if h is not None else (np.nan, np.nan)
+            label = f"{name} ({mesh.n_vertices:,})" if count > 1 else f"{name} ({mesh.n_vertices:,}), vertex {src[0]}"
+            rows.append([label, *now, *near, *flat, *before, *heat])
     what = f"{count} isolated point sources" if count > 1 else "one point source"
     return table(f"{2 if count > 1 else 3}. {what.capitalize()} against pygeodesic exact: relative error %",
-                 ["mesh", "now mean", "now p99", "no strips mean", "no strips p99", "before mean", "before p99",
-                  "potpourri3d heat mean",
+                 ["mesh", "now mean", "now p99", "strips round one corner mean", "round one corner p99",
+                  "no strips mean", "no strips p99", "before mean", "before p99", "potpourri3d heat mean",
                   "potpourri3d heat p99"], rows)
 
 
@@ -162,16 +171,18 @@ def section_bad(smoke: bool) -> str:
 
         mesh = Mesh(V, F)
         now = err(distance_field(mesh, [0], "surface"))
+        near = err(distance_field(_no_strips(mesh, 1), [0], "surface"))
         flat = err(distance_field(_no_strips(mesh), [0], "surface"))
         before = err(distance_field(_before(mesh), [0], "surface"))
         heat = err(pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=True).compute_distance(0))
         data = igl.HeatGeodesicsData()
         igl.heat_geodesics_precompute(V, F.astype(np.int64), data)
         ig = err(np.asarray(igl.heat_geodesics_solve(data, np.array([0], dtype=np.int64))).ravel())
-        rows.append([f"{label} ({len(V):,} vertices, {100 * obtuse_fraction(V, F):.0f}% obtuse)", now, flat,
+        rows.append([f"{label} ({len(V):,} vertices, {100 * obtuse_fraction(V, F):.0f}% obtuse)", now, near, flat,
                      before, heat, ig])
     return table("4. Badly shaped meshes, one point source: mean relative error % against the exact distance",
-                 ["mesh", "now", "no strips", "before", "potpourri3d heat (robust)", "libigl heat"], rows)
+                 ["mesh", "now", "strips round one corner", "no strips", "before", "potpourri3d heat (robust)",
+                  "libigl heat"], rows)
 
 
 def main(argv: list[str] | None = None) -> str:

@@ -105,14 +105,16 @@ class Marcher:
     intrinsic : bool
         March over the intrinsic Delaunay triangulation of the same surface (default; see
         :mod:`falloff.engine.intrinsic`), or over the mesh's own faces.
-    strips : bool
+    strips : bool or int
         Try strip updates (:mod:`falloff.engine.strips`; default). Off, the front is the one
-        before them: for measuring what they bring (bench/bench_accuracy.py).
+        before them: for measuring what they bring (bench/bench_accuracy.py). ``1``: round the
+        corner the best line passed nearest only, as before they were tried round the two
+        corners beside it too (``True``, ``2``).
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray,
                  vertex_faces: tuple[np.ndarray, np.ndarray] | None = None, intrinsic: bool = True,
-                 strips: bool = True):
+                 strips: bool | int = True):
         V = np.ascontiguousarray(vertices, dtype=np.float64)
         F = np.ascontiguousarray(faces, dtype=np.int64).reshape(-1, 3)
         if intrinsic:
@@ -131,7 +133,7 @@ class Marcher:
         self._n = len(V)
         self._pool: list[_Workspace] = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
-        self.strips = strips
+        self.strips = 2 if strips is True else int(strips)
         self._xyz = V
 
     def _kernel(self, *args):

@@ -54,8 +54,9 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     fronts are not tried for strips: they cost an edit 1.3x, docs/DISTANCES.md). ``target``:
     vertices the caller needs; the march ends once ``n_targets`` of them are settled (0: run
     to ``limit`` or to the end). ``nxt``, ``prv``, ``c2``: fan order and strip bounds
-    (:func:`falloff.engine.fans.incidences`); ``strips``: try strip updates (off only to measure
-    what they bring); ``xyz`` (n, 3): vertex positions (a strip never beats the straight line);
+    (:func:`falloff.engine.fans.incidences`); ``strips``: try strip updates (0: off, 1: round
+    ``near`` only, 2: and round the corners beside it; 0 and 1 only to measure what they bring);
+    ``xyz`` (n, 3): vertex positions (a strip never beats the straight line);
     ``fs_i``, ``fs_f``: boundary segments flipped away (:meth:`falloff.engine.seeding.FlippedEdges.starts`)
     and ``le_*``: the same per end vertex (:meth:`falloff.engine.seeding.FlippedEdges.ends`).
     """
@@ -119,13 +120,13 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         s = state[v]
         if s == 2 or d > dist[v]:
             continue  # a stale entry (the vertex was queued again with a smaller distance)
-        if strips and near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
+        if strips >= 1 and near[v] >= 0 and sid[v] < n and d > 0.0 and s == 1:
             # Before v is settled: a straight line to its point feature across several faces of
             # the fan of the corner its best line passed nearest (a strip; engine/strips.py).
             c0 = near[v]
             cand = strip_pull(v, c0, d, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex,
                               state, rc, rs, rl)
-            for jn in range(ptr[v], ptr[v + 1]):
+            for jn in range(ptr[v], ptr[v + 1] if strips >= 2 else ptr[v]):
                 # and round the corners beside it in v's fan (the line may pass nearer those)
                 cn = np.int64(other[jn, 0] if other[jn, 1] == c0 else other[jn, 1] if other[jn, 0] == c0 else -1)
                 if cn >= 0 and cn != c0 and state[cn] >= 2:
