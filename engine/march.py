@@ -160,6 +160,11 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 su = state[u]
                 if u == v or (su == 0 and code[u] == blocked) or (su != 0 and dist[u] == 0.0):
                     continue
+                fl = wj >= 0 and flat[wj]
+                if su >= 2 and not (fl or on_line):
+                    # A settled u takes only exact offers, and only a flat fan or a source vertex
+                    # makes one: nothing below could change u (most offers on a curved mesh).
+                    continue
                 ju = peer[j, k]
                 l = ln[j, k]
                 # The pseudo-source v: a shortest path may always bend at a vertex.
@@ -174,7 +179,6 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 seg = False
                 passed = v
                 bline = line[v]
-                fl = wj >= 0 and flat[wj]
                 if not (fl and ex[v]):
                     # The edge update keeps v's feature, a little farther (straight on past v).
                     bex = False
