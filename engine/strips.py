@@ -39,7 +39,9 @@ def crosses_rays(ux, uy, sx, sy, rc, rs, rl, lo, hi):
     return True
 
 
-@njit(cache=True, nogil=True)
+# No reference counting (_nrt=False): it only reads the march's arrays, and counting the 19 it is
+# passed, once per vertex settled, was ~10% of a 655k-vertex front (bench/README.md).
+@njit(cache=True, nogil=True, _nrt=False)
 def strip_pull(u, c, du, xyz, ptr, other, ln, cs, c2, wg, peer, flat, nxt, prv, sid, off, ra, ex, state, rc, rs, rl):
     """The shortest strip update to ``u`` round its settled neighbour ``c``, below ``du`` (else inf).
 
