@@ -156,14 +156,23 @@ def section_bad(smoke: bool) -> str:
     import potpourri3d as pp3d
     from falloff.engine import Mesh, distance_field
 
-    from tests.geometry import great_circle, obtuse_flat, obtuse_fraction, twisted_sphere
+    from tests.geometry import great_circle, obtuse_flat, obtuse_fraction, split_near_edges, twisted_sphere
 
     cases = [("twisted sphere, twist 2.0", *twisted_sphere(1500 if smoke else 4000, 2.0), "sphere"),
              ("twisted sphere, twist 2.5", *twisted_sphere(1500 if smoke else 4000, 2.5), "sphere"),
              ("flat square, Delaunay of x-stretched points", *obtuse_flat(500), "flat")]
+    for name in ["spot"] if smoke else ["spot", "homer"]:
+        real = shared(name)
+        cases.append((f"{name}, each face split near an edge", *split_near_edges(real.vertices, real.faces, 0.05),
+                      "exact"))
     rows = []
     for label, V, F, kind in cases:
-        exact = great_circle(V, 0) if kind == "sphere" else np.linalg.norm(V - V[0], axis=1)
+        if kind == "sphere":
+            exact = great_circle(V, 0)
+        elif kind == "flat":
+            exact = np.linalg.norm(V - V[0], axis=1)
+        else:  # the same surface as the real mesh: pygeodesic's exact geodesics
+            exact = _exact(Mesh(V, F), np.array([0]))
         ok = exact > 0
 
         def err(d, exact=exact, ok=ok):
@@ -185,6 +194,31 @@ def section_bad(smoke: bool) -> str:
                   "libigl heat"], rows)
 
 
+def section_holes(smoke: bool) -> str:
+    from falloff.engine import Mesh, distance_field
+
+    from tests.geometry import HOLES, holed_plate
+
+    rows = []
+    for kind in ["annulus"] if smoke else sorted(HOLES):
+        for seed in range(1 if smoke else 2):
+            V, F = holed_plate(kind, 0.05, 0.3, seed)
+            mesh = Mesh(V, F)
+            for s in np.random.default_rng(seed).choice(mesh.n_vertices, 2, replace=False):
+                src = np.array([s])
+                exact = _exact(mesh, src)
+                d = distance_field(mesh, src, "surface")
+                ok = exact > 0
+                behind = int(np.sum(exact > distance_field(mesh, src, "space") * (1 + 1e-6)))
+                mean, p99 = _errors(d, exact)
+                rows.append([f"{kind}, seed {seed}, vertex {s} ({len(V):,} vertices, {behind} behind a corner)",
+                             mean, p99, float(np.min(d[ok] / exact[ok])), *_errors(_heat(mesh, src), exact)])
+    return table("6. Flat plates with a hole, a notch or slots, one point source: relative error % against "
+                 "pygeodesic exact (the straight line is no path behind a corner)",
+                 ["plate", "now mean", "now p99", "now / exact, least", "potpourri3d heat mean",
+                  "potpourri3d heat p99"], rows)
+
+
 def main(argv: list[str] | None = None) -> str:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--smoke", action="store_true")
@@ -195,6 +229,7 @@ def main(argv: list[str] | None = None) -> str:
     out += section_sources(["spot"] if args.smoke else ["homer", "stanford-bunny", "spot", "fandisk"], 6, args.smoke)
     out += section_sources(["spot"] if args.smoke else ["homer", "spot", "cheburashka", "fandisk"], 1, args.smoke)
     out += section_bad(args.smoke)
+    out += section_holes(args.smoke)
     return out
 
 

@@ -173,6 +173,47 @@ def jittered_square(spacing: float = 0.05, jitter: float = 0.3, seed: int = 0):
     return np.c_[P, np.zeros(len(P))], F
 
 
+#: Flat plates that are not convex: where a shortest path bends round a reflex corner of the
+#: boundary, and the straight line (``"space"``) is shorter than any path on the surface.
+HOLES = {
+    "annulus": lambda p: np.hypot(p[:, 0], p[:, 1]) > 0.5,
+    "L": lambda p: ~((p[:, 0] > 0.0) & (p[:, 1] > 0.0)),
+    "U": lambda p: ~((np.abs(p[:, 0]) < 0.3) & (p[:, 1] > -0.6)),
+    "two slots": lambda p: ~((np.abs(p[:, 1] - 0.4) < 0.08) & (p[:, 0] < 0.5))
+    & ~((np.abs(p[:, 1] + 0.4) < 0.08) & (p[:, 0] > -0.5)),
+}
+
+
+def holed_plate(kind: str, spacing: float = 0.05, jitter: float = 0.3, seed: int = 0):
+    """A flat plate [-1, 1]^2 cut to one of :data:`HOLES` (a hole, a notch, slots): a jittered
+    grid, Delaunay-triangulated, keeping the points and faces inside. Flat, so a geodesic is
+    straight wherever it does not bend round a reflex corner of the cut.
+
+    Returns vertices (n, 3) with z = 0 and faces (m, 3), counter-clockwise seen from +z.
+    """
+
+    keep = HOLES[kind]
+    rng = np.random.default_rng(seed)
+    xs = np.linspace(-1.0, 1.0, int(round(2.0 / spacing)) + 1)
+    X, Y = np.meshgrid(xs, xs)
+    P = np.c_[X.ravel(), Y.ravel()]
+    P += rng.uniform(-jitter, jitter, P.shape) * spacing
+    P = P[keep(P)]
+    F = Delaunay(P).simplices.astype(np.int64)
+    # Delaunay fills the cut with long faces (and bridges a slot's mouth along the hull): keep
+    # the faces whose middle is on the plate and whose edges are no longer than a jittered cell's
+    longest = np.linalg.norm(P[F] - P[F[:, [1, 2, 0]]], axis=2).max(axis=1)
+    F = F[keep(P[F].mean(axis=1)) & (longest <= 2.0 * spacing)]
+    used = np.unique(F)
+    remap = np.full(len(P), -1)
+    remap[used] = np.arange(len(used))
+    F, P = remap[F], P[used]
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
+    F[cw] = F[cw][:, ::-1]
+    return np.c_[P, np.zeros(len(P))], F
+
+
 def obtuse_flat(n: int = 600, seed: int = 0):
     """A flat unit square triangulated from random points *without* Delaunay: each point is
     joined to a fan that is then sheared, so most faces are obtuse. Returns (vertices, faces).
@@ -211,6 +252,26 @@ def twisted_sphere(n: int = 4000, twist: float = 4.0, seed: int = 0):
     ca, sa = np.cos(ang), np.sin(ang)
     V = np.c_[ca * P[:, 0] - sa * P[:, 1], sa * P[:, 0] + ca * P[:, 1], P[:, 2]]
     return V, F
+
+
+def split_near_edges(vertices: np.ndarray, faces: np.ndarray, t: float = 0.05, seed: int = 0):
+    """Every face split in three at a point inside it, a fraction ``t`` of the way from a random
+    point of one edge towards the opposite corner: two of the three new faces are slivers with an
+    angle near 180 degrees. The point lies in the face's plane, so the surface (and every exact
+    geodesic between the old vertices) is the one the input had.
+
+    Returns vertices (n + m, 3) (the new points after the old ones) and faces (3 m, 3).
+    """
+
+    rng = np.random.default_rng(seed)
+    rows = np.arange(len(faces))
+    k = rng.integers(3, size=len(faces))
+    a, b, c = faces[rows, k], faces[rows, (k + 1) % 3], faces[rows, (k + 2) % 3]
+    s = rng.uniform(0.3, 0.7, (len(faces), 1))
+    P = (1.0 - t) * ((1.0 - s) * vertices[a] + s * vertices[b]) + t * vertices[c]
+    mid = len(vertices) + rows
+    F = np.r_[np.c_[a, b, mid], np.c_[b, c, mid], np.c_[c, a, mid]].astype(np.int64)
+    return np.r_[vertices, P], F
 
 
 def obtuse_fraction(V: np.ndarray, F: np.ndarray) -> float:

@@ -5,22 +5,30 @@ exact by construction) and from pygeodesic's exact polyhedral geodesics."""
 from __future__ import annotations
 
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
+import potpourri3d as pp3d
+import pygeodesic.geodesic as geodesic
 import pytest
 from falloff.engine import Mesh, distance_field
+from falloff.engine.fmm import FOCAL, UNAFFECTED, Marcher
+from falloff.engine.intrinsic import delaunay
 from falloff.engine.regions import boundary_mask
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from .geometry import (
+    HOLES,
     MESHES,
     great_circle,
     grid,
+    holed_plate,
     jittered_square,
     obtuse_flat,
     obtuse_fraction,
     round_source_sets,
+    split_near_edges,
     twisted_sphere,
 )
 
@@ -103,8 +111,6 @@ def test_badly_shaped_spheres_beat_the_robust_heat_method(twist):
     # stay on the unit sphere, so great circles are the exact distance (pygeodesic's polyhedral
     # geodesics differ from them by 0.2-0.3% here). Fast marching over the mesh's own faces gave
     # 2.5% / 4.5%; over the intrinsic Delaunay triangulation 0.3% / 0.9%.
-    import potpourri3d as pp3d
-
     V, F = twisted_sphere(4000, twist)
     assert obtuse_fraction(V, F) > 0.8
     exact = great_circle(V, 0)
@@ -117,11 +123,52 @@ def test_badly_shaped_spheres_beat_the_robust_heat_method(twist):
     assert ours < peer
 
 
+@pytest.mark.parametrize("name", ["spot", "homer"])
+def test_faces_split_into_slivers_beat_the_robust_heat_method(name):
+    # Another kind of badly shaped mesh: every face of a real mesh split in three at a point 5% of
+    # the way in from an edge, in the face's plane (70-80% of the faces obtuse, angles near 180
+    # degrees). The surface is the same, so pygeodesic's exact geodesics are the reference.
+    # Measured: spot 0.15%, homer 0.33% (potpourri3d's robust heat 1.1%, 1.8%).
+    mesh0 = _load(name)
+    V, F = split_near_edges(mesh0.vertices, mesh0.faces, 0.05)
+    assert obtuse_fraction(V, F) > 0.7
+    src = np.array([7])
+    mesh = Mesh(V, F)
+    exact = _exact(mesh, src)
+    ok = np.isfinite(exact) & (exact > 0)
+    d = distance_field(mesh, src, "surface")
+    heat = pp3d.MeshHeatMethodDistanceSolver(V, F, use_robust=True).compute_distance(7)
+    ours = np.mean(np.abs(d[ok] - exact[ok]) / exact[ok])
+    peer = np.mean(np.abs(heat[ok] - exact[ok]) / exact[ok])
+    assert ours <= 0.01
+    assert ours < peer
+
+
+@pytest.mark.parametrize("kind", sorted(HOLES))
+def test_flat_plates_with_holes_and_notches_bend_round_their_corners(kind):
+    # A plate with a hole, a notch or slots is flat but not convex: behind a reflex corner the
+    # geodesic bends and is longer than the straight line. The surface distance must still be the
+    # length of a path on the plate: never below pygeodesic's exact geodesic (which is >= the
+    # straight line), and near it. Measured on main at 5ec760d: mean 0.04-0.81% over these sets.
+    for seed in range(2):
+        V, F = holed_plate(kind, 0.05, 0.3, seed)
+        mesh = Mesh(V, F)
+        space_longer = 0
+        for s in np.random.default_rng(seed).choice(mesh.n_vertices, 2, replace=False):
+            src = np.array([s])
+            exact = _exact(mesh, src)
+            d = distance_field(mesh, src, "surface")
+            ok = exact > 0
+            assert np.all(d >= exact * (1.0 - 1e-9) - 1e-12), (kind, seed, s, np.min(d[ok] / exact[ok]))
+            assert np.mean(np.abs(d[ok] - exact[ok]) / exact[ok]) <= 0.01
+            space_longer += int(np.sum(exact > distance_field(mesh, src, "space") * (1 + 1e-6)))
+        # the sets do reach behind a corner, where the straight line is no path
+        assert space_longer > 0
+
+
 def test_intrinsic_triangulation_keeps_the_surface():
     # Flips change faces, never the surface: every vertex keeps its angle sum, every face its
     # triangle inequality, and the flipped edges are no longer than the two they replace allow.
-    from falloff.engine.intrinsic import delaunay
-
     V, F = twisted_sphere(2000, 2.5)
     F2, L2, orig, flips = delaunay(V, F)
     assert flips > 500 and F2.shape == F.shape
@@ -145,8 +192,6 @@ def test_intrinsic_triangulation_keeps_the_surface():
 
 
 def _exact(mesh: Mesh, sources: np.ndarray) -> np.ndarray:
-    import pygeodesic.geodesic as geodesic
-
     part = np.flatnonzero(np.isin(mesh.components, mesh.components[sources])).astype(np.int32)
     out = np.full(mesh.n_vertices, np.inf)
     out[part], _ = geodesic.PyGeodesicAlgorithmExact(mesh.vertices, mesh.faces).geodesicDistances(
@@ -180,8 +225,6 @@ def test_several_point_sources_against_exact_geodesics(name):
 def test_one_point_source_against_exact_geodesics(name):
     # and the strip updates (engine/strips.py) bring the front nearer the exact geodesics than
     # the same front without them
-    from falloff.engine.fmm import Marcher
-
     mesh = _load(name)
     big = np.flatnonzero(mesh.components == np.argmax(mesh.component_sizes))
     plain = Marcher(mesh.vertices, mesh.faces, strips=False)
@@ -228,8 +271,6 @@ def test_a_boundary_edge_the_intrinsic_triangulation_flipped_is_still_a_segment(
     # On the 94%-obtuse square the intrinsic triangulation flips about 550 of the mesh's edges
     # away. The two ends of such an edge as sources are the segment between them for "space";
     # the surface front starts it from the mesh faces it belonged to, so it is the same segment.
-    from falloff.engine.intrinsic import delaunay
-
     V, F = obtuse_flat(500, 1)
     mesh = Mesh(V, F)
     T = delaunay(V, F)[0]
@@ -304,8 +345,6 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
     # 121 then got 0.0409 from a farther segment, twice its distance 0.0201 to 70-225. Traced
     # through the faces it crosses, the segment starts every corner of them; on a plane the
     # straight line is exact. Over all 12 sets 11 of 4,848 vertices were long, now 5.
-    from falloff.engine.intrinsic import delaunay
-
     V, F = obtuse_flat(400, 3)
     mesh = Mesh(V, F)
     T = delaunay(V, F)[0]
@@ -331,8 +370,6 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
 def test_distances_at_the_targets_are_the_settled_ones(metric):
     # Marcher.at reads the work arrays at the targets; the settled (vertex, distance) pairs of the
     # same query (Marcher.sparse) say what each target must get: its distance, or +inf if unsettled.
-    from falloff.engine.fmm import FOCAL, UNAFFECTED
-
     V, F, col, row = grid(21, 21)
     mesh = Mesh(V, F)
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
@@ -360,10 +397,6 @@ def test_distances_at_the_targets_are_the_settled_ones(metric):
 def test_several_queries_at_once_answer_as_each_alone(metric):
     # Marcher.at_many marks and reads in the calling thread and runs the fronts in a pool: each
     # answer must be the one :meth:`at` gives for that query alone, in the order asked.
-    from concurrent.futures import ThreadPoolExecutor
-
-    from falloff.engine.fmm import FOCAL, UNAFFECTED
-
     V, F, col, row = grid(25, 25)
     mesh = Mesh(V, F)
     solver = mesh.marcher if metric == "surface" else mesh.edge_marcher
