@@ -14,7 +14,9 @@ polyline is made of those).
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 from numba import njit
+from scipy.sparse.csgraph import connected_components
 
 #: Flip an edge only where the two angles facing it exceed pi by this much (radians): the badly
 #: shaped faces that break fast marching (a sliver's angle near 170 degrees) go, mildly
@@ -23,6 +25,12 @@ from numba import njit
 #: vertices of cow and ogre. With 0.8 rad: 0.9% mean error on an 87%-obtuse sphere (every edge
 #: flipped: 0.75%; no flips: 4.5%). docs/DISTANCES.md has the measurements.
 FLIP_SLACK = 0.8
+#: Where all four corners of an edge's two faces are flat (angle sum 2 pi, or at most pi on the
+#: mesh boundary), the edge is flipped once the facing angles exceed pi by this much: on a plane
+#: every unfolding is the plane itself, so the full Delaunay triangulation costs no accuracy
+#: there, and it removes the slivers whose far corners are nearer other sources than the line
+#: through them (docs/DISTANCES.md, step 1). Not 0: a grid's cocircular quads stay as they are.
+FLAT_SLACK = 1e-9
 
 
 def _twins(faces: np.ndarray, n: int) -> np.ndarray:
@@ -65,10 +73,12 @@ def _opposite_angle(l_opp, l1, l2):
 
 
 @njit(cache=True)
-def _flip(F, L, twin, orig, slack):
+def _flip(F, L, twin, orig, slack, flat, flat_slack):
     """Flip non-Delaunay edges until none is left. ``F``, ``L``, ``twin``, ``orig`` change in place.
 
     ``L[f, i]`` is the length of edge ``F[f,i] -> F[f,i+1]``; ``orig[f, i]`` whether it is a mesh edge.
+    ``flat`` (n,): vertices whose fan is flat; an edge whose four corners all are is flipped with
+    ``flat_slack`` instead of ``slack`` (flips keep every vertex's angle sum, so this stays true).
     Returns the number of flips.
     """
     m = F.shape[0]
@@ -80,6 +90,15 @@ def _flip(F, L, twin, orig, slack):
             stack[top] = h
             top += 1
             queued[h] = True
+    # mesh edges left at each vertex: a flat flip keeps one (seeding.py reads a lost boundary
+    # segment's angle at its end through the offset of a mesh edge both fans still share)
+    kept = np.zeros(len(flat), dtype=np.int64)
+    for f in range(m):
+        for i in range(3):
+            h = twin[f, i]
+            if orig[f, i] and (h < 0 or h > 3 * f + i):
+                kept[F[f, i]] += 1
+                kept[F[f, (i + 1) % 3]] += 1
     flips = 0
     budget = 50 * m + 1000  # Delaunay flipping ends; this only guards against rounding loops
     while top > 0 and budget > 0:
@@ -115,7 +134,13 @@ def _flip(F, L, twin, orig, slack):
         ac = _opposite_angle(lab, lbc, lca)
         ad = _opposite_angle(lab, lad, ldb)
         if ac + ad <= np.pi + slack:
-            continue
+            if ac + ad <= np.pi + flat_slack or not (flat[a] and flat[b] and flat[c] and flat[d]):
+                continue
+            if orig[f, i] and (kept[a] < 2 or kept[b] < 2):
+                continue
+        if orig[f, i]:
+            kept[a] -= 1
+            kept[b] -= 1
         # unfold: a at the origin, b on +x, c above, d below; the new edge is c-d
         cx = (lab * lab + lca * lca - lbc * lbc) / (2.0 * lab)
         cy = np.sqrt(max(lca * lca - cx * cx, 0.0))
@@ -168,6 +193,35 @@ def _flip(F, L, twin, orig, slack):
     return flips
 
 
+def flat_vertices(faces: np.ndarray, lengths: np.ndarray, twin: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool: vertices whose faces lie flat round them, as :func:`falloff.engine.fans.fans`
+    decides it (an angle sum of 2 pi to 1e-9 with every edge shared by two faces, or at most pi
+    where one of its edges is on the mesh boundary or non-manifold), on parts of the mesh where
+    every vertex is (as :func:`falloff.engine.fans.planes_only`: elsewhere the front takes
+    every fan as curved, and the flips stay those of a curved mesh)."""
+    L = np.asarray(lengths, dtype=np.float64)
+    total = np.zeros(n)
+    for i in range(3):
+        # at corner i: the opposite side and the two sides at it
+        opp, s1, s2 = L[:, (i + 1) % 3], L[:, i], L[:, (i + 2) % 3]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = (opp - s1 + s2) * (opp + s1 - s2)
+            y = (opp + s1 + s2) * (-opp + s1 + s2)
+            ang = np.where(x <= 0, 0.0, np.where(y <= 0, np.pi, 2.0 * np.arctan(np.sqrt(x / np.where(y > 0, y, 1.0)))))
+        np.add.at(total, faces[:, i], np.where((s1 > 0) & (s2 > 0), ang, 0.0))
+    open_ = np.zeros(n, dtype=bool)
+    edge = twin < 0
+    for i in range(3):
+        open_[faces[edge[:, i], i]] = True
+        open_[faces[edge[:, i], (i + 1) % 3]] = True
+    flat = np.where(open_, total <= np.pi + 1e-9, np.abs(total - 2.0 * np.pi) <= 1e-9)
+    if flat.all() or len(faces) == 0:
+        return flat
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    _, part = connected_components(sp.coo_matrix((np.ones(len(e)), (e[:, 0], e[:, 1])), shape=(n, n)), directed=False)
+    return flat & ~(np.bincount(part, weights=~flat) > 0)[part]
+
+
 def delaunay(
     vertices: np.ndarray, faces: np.ndarray, slack: float | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -198,5 +252,6 @@ def delaunay(
     L = np.linalg.norm(V[F[:, [1, 2, 0]]] - V[F], axis=2)
     twin = _twins(F, len(V))
     orig = np.ones(F.shape, dtype=np.bool_)
-    flips = _flip(F, L, twin, orig, FLIP_SLACK if slack is None else float(slack))
+    flat = flat_vertices(F, L, twin, len(V))
+    flips = _flip(F, L, twin, orig, FLIP_SLACK if slack is None else float(slack), flat, FLAT_SLACK)
     return F, L, orig, int(flips)
