@@ -37,6 +37,7 @@ from concurrent.futures import Executor, wait
 import numpy as np
 
 from .fans import incidences
+from .features import rows, slots
 from .frontier import dijkstra
 from .intrinsic import delaunay
 from .march import march
@@ -51,7 +52,7 @@ class _Workspace:
     __slots__ = ("dist", "off", "sid", "ra", "pa", "rb", "pb", "wv", "ex", "near", "line", "state", "target", "code",
                  "sec_f", "sec_i")
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, rows: int = 0) -> None:
         self.dist = np.full(n, np.inf)
         # The nearest feature per vertex; written whenever a vertex is reached, so never reset.
         self.off = np.zeros(n)
@@ -67,10 +68,9 @@ class _Workspace:
         self.state = np.zeros(n, dtype=np.int8)
         self.target = np.zeros(n, dtype=np.bool_)
         self.code = np.zeros(n, dtype=np.int8)
-        # A second feature per vertex, from another source (march.py's "second feature"):
-        # (distance, off, ra, pa, rb, pb) and (sid, fan, line); reset when a vertex is reached.
-        self.sec_f = np.zeros((n, 6))
-        self.sec_i = np.zeros((n, 3), dtype=np.int64)
+        # The other features kept at flat fans (engine/features.py), one row per vertex with a
+        # flat fan: per slot (distance, off, ra, pa, rb, pb) and (sid, fan, line).
+        self.sec_f, self.sec_i = slots(rows)
 
 
 #: Region codes for ``blocked``: a front never enters the interior of its own source region.
@@ -131,7 +131,9 @@ class Marcher:
         _release_freed_memory()
         self._ptr = self._g["ptr"]
         self._n = len(V)
-        self._pool: list[_Workspace] = [_Workspace(self._n)]
+        # the other features' slots: for the vertices with a flat fan only (engine/features.py)
+        self._srow, self._rows = rows(self._ptr, self._g["wg"], self._g["flat"])
+        self._pool: list[_Workspace] = [_Workspace(self._n, self._rows)]
         self._pool_lock = threading.Lock()
         self.strips = 2 if strips is True else int(strips)
         self._xyz = V
@@ -145,12 +147,12 @@ class Marcher:
             self._ptr, g["other"], g["ln"], g["orig"], g["th"], g["wg"], g["peer"], g["cs"], g["wrap"], g["nxt"],
             g["prv"], g["c2"], g["hmax"], g["hall"], g["flat"], src, d0, ws.dist, ws.off, ws.sid, ws.ra, ws.pa, ws.rb,
             ws.pb, ws.wv, ws.ex, ws.near, ws.line, ws.state, ws.target, n_t, limit, ws.code, blocked, self.strips,
-            self._xyz, *self._fs, *self._le, ws.sec_f, ws.sec_i,
+            self._xyz, *self._fs, *self._le, ws.sec_f, ws.sec_i, self._srow,
         )
 
     def _take(self) -> _Workspace:
         with self._pool_lock:
-            return self._pool.pop() if self._pool else _Workspace(self._n)
+            return self._pool.pop() if self._pool else _Workspace(self._n, self._rows)
 
     def _give(self, ws: _Workspace) -> None:
         with self._pool_lock:
@@ -323,6 +325,7 @@ class EdgeMarcher(Marcher):
         self._indices = np.ascontiguousarray(g.indices, dtype=np.int64)
         self._weights = np.ascontiguousarray(g.data, dtype=np.float64)
         self._n = g.shape[0]
+        self._rows = 0  # Dijkstra keeps no features
         self._pool = [_Workspace(self._n)]
         self._pool_lock = threading.Lock()
 

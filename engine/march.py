@@ -13,12 +13,12 @@ import heapq
 import numpy as np
 from numba import njit
 
+from .features import clear, drop, fan_angles, keep, real
 from .frontier import seed, settled, touch
 from .strips import strip_pull
-from .unfolding import better, edge_length, enters_face, locate, nearest, polar, straight_line, wrap_pi
+from .unfolding import better, edge_length, enters_face, locate, nearest, polar, straight_line
 
 _INF = np.inf
-_PI = np.pi
 #: rays of a fan laid flat for a strip update (a half turn of faces; more is rare)
 _RAYS = 8
 #: a settled vertex whose second feature improves is queued again to pass it on
@@ -27,20 +27,10 @@ _REQUEUE_SECOND = True
 _SHARED = True
 
 
-
-@njit(cache=True, inline="always")
-def _fan_angles(bax, bay, bbx, bby, seg, l, thuv):
-    """The angles in u's fan of a feature's points A, B laid in a face's frame (u = (l, 0))."""
-    angA = np.arctan2(bay, bax - l)
-    pa = thuv + wrap_pi(angA - _PI)
-    pb = pa + wrap_pi(np.arctan2(bby, bbx - l) - angA) if seg else pa
-    return pa, pb
-
-
 @njit(cache=True, nogil=True)
 def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall, flat, sources,
            source_d, dist, off, sid, ra, pa, rb, pb, wv, ex, near, line, state, target, n_targets, limit, code, blocked,
-           strips, xyz, fs_i, fs_f, le_ptr, le_other, le_len, le_th, le_fan, sec_f, sec_i):
+           strips, xyz, fs_i, fs_f, le_ptr, le_other, le_len, le_th, le_fan, sec_f, sec_i, srow):
     """Run one front. Returns the settled vertex indices; their distances are left in ``dist``.
 
     ``state``: 0 far, 1 trial, 2 settled, 3 settled but queued again. Per vertex the front keeps
@@ -61,10 +51,11 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
     and ``le_*``: the same per end vertex (:meth:`falloff.engine.seeding.FlippedEdges.ends`).
     """
     n = len(ptr) - 1
+    seeds = np.sort(sources)
     heap, touched, n_touched = seed(sources, source_d, dist, state)
     for i in range(n_touched):
         v = touched[i]
-        sec_f[v, 0] = _INF
+        clear(sec_f, srow[v])
         off[v] = dist[v]
         sid[v] = v
         ex[v] = True
@@ -88,12 +79,18 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
         # a segment of the source polyline that the intrinsic triangulation flipped away: the
         # far corner of each mesh face with it starts at its exact distance to it, carrying it
         c = fs_i[i, 0]
-        if dist[fs_i[i, 1]] != 0.0 or dist[fs_i[i, 2]] != 0.0 or not fs_f[i, 0] < dist[c]:
+        if dist[fs_i[i, 1]] != 0.0 or dist[fs_i[i, 2]] != 0.0:
+            continue
+        if dist[c] == 0.0 and fs_i[i, 4] >= 0 and flat[fs_i[i, 4]] and fs_f[i, 0] > 0.0:
+            # a source corner: the segment goes to its slots, to be offered on from its flat fan
+            keep(sec_f, sec_i, srow[c], fs_f[i, 0], 0.0, fs_f[i, 1], fs_f[i, 3], fs_f[i, 2], fs_f[i, 4], fs_i[i, 3],
+                 fs_i[i, 4], True, sid[c], n)
+        if not fs_f[i, 0] < dist[c]:
             continue
         if state[c] == 0 and code[c] == blocked:
             continue
         if state[c] == 0:
-            sec_f[c, 0] = _INF
+            clear(sec_f, srow[c])
         touched, n_touched = touch(touched, n_touched, state, c)
         dist[c] = fs_f[i, 0]
         off[c] = 0.0
@@ -150,6 +147,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 # up to one edge farther may still offer a target a shorter path: go on that far.
                 stop = min(stop, d + tmargin) if reopened else d
         on_line = d == 0.0
+        rv = srow[v]
         sv = sid[v]
         fv = wv[v]
         for j in range(ptr[v], ptr[v + 1]):
@@ -158,7 +156,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 u = np.int64(other[j, k])
                 w = np.int64(other[j, 1 - k])
                 su = state[u]
-                if u == v or (su == 0 and code[u] == blocked) or (su != 0 and dist[u] == 0.0):
+                if u == v or (su == 0 and code[u] == blocked):
                     continue
                 fl = wj >= 0 and flat[wj]
                 if su >= 2 and not (fl or on_line):
@@ -166,6 +164,8 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                     # makes one: nothing below could change u (most offers on a curved mesh).
                     continue
                 ju = peer[j, k]
+                if su != 0 and dist[u] == 0.0 and not (fl and ju >= 0 and wg[ju] >= 0 and flat[wg[ju]]):
+                    continue  # a source keeps its feature; at a flat fan others go to its slots
                 l = ln[j, k]
                 # The pseudo-source v: a shortest path may always bend at a vertex.
                 best = d + l
@@ -392,27 +392,31 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                 # need it. Written here, not called: a call per neighbour passing the front's 20
                 # arrays (reference-counted each time) made the front 5-10x slower, and numba
                 # cannot inline a call of more than 30 arguments (bench/README.md, "The edit path").
-                for o in range(2):
-                    if o == 1:
-                        if not (fl and sec_f[v, 0] < _INF and sec_i[v, 1] == wj and ju >= 0 and w != v and w != u
-                                and l > 0.0):
-                            break
-                        s2 = sec_i[v, 0]
+                for o in range(sec_f.shape[1] + 1):
+                    if o >= 1:
+                        q = o - 1
+                        if not fl or rv < 0:
+                            break  # slots are kept and offered at flat fans only
+                        if not (sec_f[rv, q, 0] < _INF and sec_i[rv, q, 1] == wj and ju >= 0 and w != v
+                                and w != u and l > 0.0):
+                            continue
+                        s2 = sec_i[rv, q, 0]
                         is_seg = s2 >= n
-                        ok, ax, ay = polar(sec_f[v, 2], sec_f[v, 3], th[j, k], wrap[wj])
+                        ok, ax, ay = polar(sec_f[rv, q, 2], sec_f[rv, q, 3], th[j, k], wrap[wj])
                         bx, by = ax, ay
                         if ok and is_seg:
-                            ok, bx, by = polar(sec_f[v, 4], sec_f[v, 5], th[j, k], wrap[wj])
+                            ok, bx, by = polar(sec_f[rv, q, 4], sec_f[rv, q, 5], th[j, k], wrap[wj])
                         if not ok:
-                            break
+                            continue
                         cx, cy, which = nearest(is_seg, ax, ay, bx, by, l)
-                        if not enters_face(k, l, qx, qy, cx, cy):
-                            break
-                        best = np.sqrt((cx - l) ** 2 + cy * cy) + sec_f[v, 1]
+                        r_u = np.sqrt((cx - l) ** 2 + cy * cy)
+                        if not enters_face(k, l, qx, qy, cx, cy) or r_u < straight_line(xyz, u, s2, n) * (1.0 - 1e-12):
+                            continue  # (nearer than the straight line: no such path, as above)
+                        best = r_u + sec_f[rv, q, 1]
                         bsid = s2
-                        boff = sec_f[v, 1]
+                        boff = sec_f[rv, q, 1]
                         bex = True
-                        bline = sec_i[v, 2] != 0
+                        bline = sec_i[rv, q, 2] != 0
                         passed = -1
                         seg = is_seg
                         bax, bay, bbx, bby = ax, ay, bx, by
@@ -423,7 +427,9 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                     # flat (there its angle places it again with no second corner).
                     su = state[u]
                     primary = True
-                    if su >= 2:
+                    if dist[u] == 0.0:
+                        primary = False
+                    elif su >= 2:
                         # A settled vertex offered a shorter path is queued again, but only for an exact
                         # feature (placed through flat fans): on a curved surface two vertices could
                         # otherwise keep shortening each other's approximate unfolding.
@@ -434,7 +440,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                             reopened = True
                     elif best < dist[u] * (1.0 - 1e-12):
                         if su == 0:
-                            sec_f[u, 0] = _INF
+                            clear(sec_f, srow[u])
                         touched, n_touched = touch(touched, n_touched, state, u)
                     elif not (best <= dist[u] * (1.0 + 1e-12) and (bex > ex[u] or (bex == ex[u] and bsid > sid[u]))):
                         # On a tie (to rounding) a fixed preference, not the order of arrival, picks the
@@ -442,34 +448,27 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                         primary = False
                     fan_ok = ju >= 0 and wg[ju] >= 0 and flat[wg[ju]]
                     if not primary:
-                        if bex and fan_ok and bsid != sid[u] and best < sec_f[u, 0] * (1.0 - 1e-12):
-                            sec_f[u, 0] = best
-                            sec_f[u, 1] = boff
-                            sec_f[u, 2] = np.sqrt((bax - l) ** 2 + bay * bay)
-                            sec_f[u, 4] = np.sqrt((bbx - l) ** 2 + bby * bby) if seg else sec_f[u, 2]
-                            sec_f[u, 3], sec_f[u, 5] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
-                            sec_i[u, 0] = bsid
-                            sec_i[u, 1] = wg[ju]
-                            sec_i[u, 2] = 1 if bline else 0
+                        if bex and fan_ok and bsid != sid[u] and bsid != u and best > 0.0 and real(bsid, n, seeds):
+                            r2a = np.sqrt((bax - l) ** 2 + bay * bay)
+                            r2b = np.sqrt((bbx - l) ** 2 + bby * bby) if seg else r2a
+                            p2a, p2b = fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
+                            kept = keep(sec_f, sec_i, srow[u], best, boff, r2a, p2a, r2b, p2b, bsid, wg[ju], bline,
+                                        sid[u], n)
+                        else:
+                            kept = False
+                        if kept:
                             if su >= 2 and _REQUEUE_SECOND:
                                 # settled: its second feature must still reach the neighbours beyond it
                                 state[u] = 3
                                 reopened = True
                                 heapq.heappush(heap, (dist[u], u))
                         continue  # u keeps its feature
-                    if sec_i[u, 0] == bsid:
-                        sec_f[u, 0] = _INF
-                    if bsid != sid[u] and dist[u] < sec_f[u, 0] and ex[u] and wv[u] >= 0 and flat[wv[u]]:
-                        # the feature replaced stays as the second one
-                        sec_f[u, 0] = dist[u]
-                        sec_f[u, 1] = off[u]
-                        sec_f[u, 2] = ra[u]
-                        sec_f[u, 3] = pa[u]
-                        sec_f[u, 4] = rb[u]
-                        sec_f[u, 5] = pb[u]
-                        sec_i[u, 0] = sid[u]
-                        sec_i[u, 1] = wv[u]
-                        sec_i[u, 2] = 1 if line[u] else 0
+                    drop(sec_f, sec_i, srow[u], bsid)
+                    if (bsid != sid[u] and sid[u] != u and real(sid[u], n, seeds) and dist[u] < _INF and ex[u]
+                            and wv[u] >= 0 and flat[wv[u]]):
+                        # the feature replaced stays among the others
+                        keep(sec_f, sec_i, srow[u], dist[u], off[u], ra[u], pa[u], rb[u], pb[u], sid[u], wv[u], line[u],
+                             bsid, n)
                     dist[u] = best
                     near[u] = -1 if bex or bline else passed
                     line[u] = bline
@@ -487,7 +486,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                     # features (the side hint): spare the arctangents elsewhere.
                     if ju >= 0 and wg[ju] >= 0 and (bex or flat[wg[ju]]):
                         wv[u] = wg[ju]
-                        pa[u], pb[u] = _fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
+                        pa[u], pb[u] = fan_angles(bax, bay, bbx, bby, seg, l, th[ju, 1 - k])
                     else:
                         wv[u] = -1
                     heapq.heappush(heap, (best, u))

@@ -302,3 +302,90 @@ def round_source_sets(V: np.ndarray, mesh, n_sets: int = 12, seed: int = 5):
         inside = np.linalg.norm(V[:, :2] - centre, axis=1) < radius
         line = np.flatnonzero(boundary_mask(mesh, inside, ~inside))
         yield (pts, line, np.union1d(line, pts))[i % 3]
+
+
+def convex_polygon(n: int = 400, sides: int = 6, stretch: float = 1.0, angle: float = 0.0, seed: int = 0):
+    """A flat convex polygon (a regular ``sides``-gon of circumradius 0.5 round (0.5, 0.5)) with
+    ``n`` random points inside, triangulated by Delaunay after stretching the points by
+    ``stretch`` along direction ``angle`` and squashed back: ``stretch`` 1 gives a Delaunay mesh,
+    6-10 one whose faces are mostly obtuse slivers, all leaning the same way (as
+    :func:`obtuse_flat`, but at any angle). Its only boundary vertices are the polygon's corners,
+    so the mesh covers the polygon exactly: convex and flat, every geodesic a straight line.
+
+    Returns vertices (n + sides, 3) with z = 0 and faces (m, 3), counter-clockwise from +z.
+    """
+    rng = np.random.default_rng(seed)
+    t = 2.0 * np.pi * (np.arange(sides) / sides + rng.uniform(0.0, 1.0 / sides))
+    corners = 0.5 + 0.5 * np.c_[np.cos(t), np.sin(t)]
+    # uniform in the polygon: a random triangle of its fan from the centre, then a point in it
+    k = rng.integers(0, sides, n)
+    r1, r2 = rng.uniform(0.0, 1.0, (2, n))
+    flip = r1 + r2 > 1.0
+    r1[flip], r2[flip] = 1.0 - r1[flip], 1.0 - r2[flip]
+    a, b = corners[k] - 0.5, corners[(k + 1) % sides] - 0.5
+    # kept off the polygon's sides (a hull point there could make a face of no area)
+    P = 0.5 + 0.98 * (r1[:, None] * a + r2[:, None] * b)
+    P = np.vstack([P, corners])
+    d = np.array([np.cos(angle), np.sin(angle)])
+    Q = P + (stretch - 1.0) * np.outer(P @ d, d)
+    F = Delaunay(Q).simplices.astype(np.int64)
+    a, b, c = P[F[:, 0]], P[F[:, 1]], P[F[:, 2]]
+    cw = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]) < 0
+    F[cw] = F[cw][:, ::-1]
+    return np.c_[P, np.zeros(len(P))], F
+
+
+def flat_source_sets(V: np.ndarray, mesh, n_sets: int = 24, seed: int = 0):
+    """Random source sets on a flat mesh in the unit square, of every kind in turn: 1-12
+    isolated points; one round region's boundary (radius 0.04-0.35); two or three regions'
+    boundaries; a bent polyline (the boundary of a wedge, or of the region under a sine wave);
+    a scattered blob (a random third of the vertices in a disk: many short polylines and lone
+    points); and points with a region.
+
+    Parameters
+    ----------
+    V : (n, 3) float array, the mesh's vertices.
+    mesh : the :class:`falloff.engine.Mesh` of ``V``.
+
+    Yields
+    ------
+    (kind, (k,) int array of source vertex indices), one set at a time (never empty).
+    """
+    rng = np.random.default_rng(seed)
+    xy = V[:, :2]
+
+    def disk():
+        return np.linalg.norm(xy - rng.uniform(0.15, 0.85, 2), axis=1) < rng.uniform(0.04, 0.35)
+
+    def edge_of(inside):
+        return np.flatnonzero(boundary_mask(mesh, inside, ~inside))
+
+    kinds = ["points", "region", "regions", "bent", "blob", "both"]
+    made = 0
+    while made < n_sets:
+        kind = kinds[made % len(kinds)]
+        if kind == "points":
+            src = rng.choice(mesh.n_vertices, rng.integers(1, 13), replace=False)
+        elif kind == "region":
+            src = edge_of(disk())
+        elif kind == "regions":
+            src = np.unique(np.concatenate([edge_of(disk()) for _ in range(rng.integers(2, 4))]))
+        elif kind == "bent":
+            if rng.uniform() < 0.5:
+                apex, turn = rng.uniform(0.25, 0.75, 2), rng.uniform(0, 2 * np.pi)
+                half = rng.uniform(0.2, 1.3)  # the wedge's half angle
+                rel = xy - apex
+                ang = np.arctan2(rel[:, 1], rel[:, 0]) - turn
+                inside = np.abs((ang + np.pi) % (2 * np.pi) - np.pi) < half
+            else:
+                amp, freq, phase = rng.uniform(0.05, 0.2), rng.uniform(3, 12), rng.uniform(0, 2 * np.pi)
+                inside = xy[:, 1] < rng.uniform(0.3, 0.7) + amp * np.sin(freq * xy[:, 0] + phase)
+            src = edge_of(inside)
+        elif kind == "blob":
+            inside = disk()
+            src = np.flatnonzero(inside & (rng.uniform(size=len(V)) < 1 / 3))
+        else:
+            src = np.union1d(edge_of(disk()), rng.choice(mesh.n_vertices, rng.integers(1, 8), replace=False))
+        if len(src):
+            made += 1
+            yield kind, np.asarray(src, dtype=np.int64)

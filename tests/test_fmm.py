@@ -21,6 +21,8 @@ from hypothesis import strategies as st
 from .geometry import (
     HOLES,
     MESHES,
+    convex_polygon,
+    flat_source_sets,
     great_circle,
     grid,
     holed_plate,
@@ -323,8 +325,8 @@ def test_flat_meshes_any_source_set_is_never_shorter_than_the_straight_line(kind
 def test_flat_meshes_where_fronts_meet_the_vertices_past_the_seam_get_their_front():
     # Where fronts of different features meet, a vertex keeping one feature left vertices past
     # the seam long when the feature they need reached none of their neighbours: 76 of 15,876
-    # here (0.48%). With a second feature per vertex (docs/DISTANCES.md, step 2) 6 are left;
-    # the straight line is exact on a plane.
+    # here (0.48%). With a second feature per vertex 6 were left, with five others
+    # (docs/DISTANCES.md, step 2) none; the straight line is exact on a plane.
     long_ = total = 0
     for seed in range(3):
         V, F = jittered_square(0.05, 0.3, seed)
@@ -335,7 +337,7 @@ def test_flat_meshes_where_fronts_meet_the_vertices_past_the_seam_get_their_fron
             assert np.all(surface >= space - 1e-7 * mesh.scale)
             long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
             total += len(V)
-    assert long_ <= 0.0004 * total, f"{long_} of {total} vertices long"
+    assert long_ == 0, f"{long_} of {total} vertices long"
 
 
 def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_front():
@@ -344,7 +346,8 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
     # touches neither end; the other mesh face on it, (70, 225, 322), holds only sources. Vertex
     # 121 then got 0.0409 from a farther segment, twice its distance 0.0201 to 70-225. Traced
     # through the faces it crosses, the segment starts every corner of them; on a plane the
-    # straight line is exact. Over all 12 sets 11 of 4,848 vertices were long, now 5.
+    # straight line is exact. Over all 12 sets 11 of 4,848 vertices were long, then 5; with the
+    # flat flips and the other features (docs/DISTANCES.md, steps 1-2) none.
     V, F = obtuse_flat(400, 3)
     mesh = Mesh(V, F)
     T = delaunay(V, F)[0]
@@ -363,7 +366,38 @@ def test_next_to_a_boundary_segment_flipped_away_the_faces_it_crosses_start_its_
         assert np.all(surface >= space - 1e-7 * mesh.scale)
         long_ += int(np.sum(surface - space > 1e-6 * space + 1e-12))
         total += len(V)
-    assert long_ <= 0.0012 * total, f"{long_} of {total} vertices long"
+    assert long_ == 0, f"{long_} of {total} vertices long"
+
+
+def _exactness_meshes():
+    """Flat convex meshes of every kind the front must be exact on, none used in bench_flat.py."""
+    V, F, _, _ = grid(17, 23, width=1.0, height=1.0)
+    yield "grid 17 x 23", V, F
+    for jitter, seed in ((0.15, 21), (0.35, 22), (0.45, 23)):
+        yield f"jittered {jitter} seed {seed}", *jittered_square(0.05, jitter, seed)
+    yield "obtuse square", *obtuse_flat(450, 21)
+    yield "heptagon, Delaunay", *convex_polygon(350, 7, 1.0, 0.0, 21)
+    yield "quadrilateral, 9x stretched at 2.5 rad", *convex_polygon(450, 4, 9.0, 2.5, 22)
+
+
+def test_flat_meshes_are_the_straight_line_for_any_source_set():
+    # On a flat convex mesh the geodesic is the straight line, so "space" (the distance to the
+    # same source vertices and the mesh edges joining two of them) is the exact answer, whatever
+    # the source set: 1-12 isolated points, one to three round regions' boundaries, bent
+    # polylines (a wedge's boundary, a sine wave's), scattered blobs (short polylines and lone
+    # points mixed), points with a region; on grids, jittered Delaunay squares, obtuse squares
+    # and convex polygons with Delaunay or mostly obtuse faces. The issue's target: 1e-6 relative.
+    bad = []
+    for label, V, F in _exactness_meshes():
+        mesh = Mesh(V, F)
+        for i, (kind, src) in enumerate(flat_source_sets(V, mesh, 60, seed=7)):
+            surface = distance_field(mesh, src, "surface")
+            space = distance_field(mesh, src, "space")
+            off = np.abs(surface - space) > 1e-6 * space + 1e-12
+            if off.any():
+                worst = float(np.max((surface - space)[off] / space[off]))
+                bad.append(f"{label}, set {i} ({kind}): {int(off.sum())} vertices, worst {worst:+.2%}")
+    assert not bad, "\n".join(bad)
 
 
 @pytest.mark.parametrize("metric", ["surface", "edges"])
