@@ -21,7 +21,7 @@ from .unfolding import better, edge_length, enters_face, locate, nearest, polar,
 _INF = np.inf
 #: rays of a fan laid flat for a strip update (a half turn of faces; more is rare)
 _RAYS = 8
-#: a settled vertex whose second feature improves is queued again to pass it on
+#: a settled vertex whose other features (slots) improve is queued again to pass it on
 _REQUEUE_SECOND = True
 #: corners carrying adjacent polyline features place their shared end
 _SHARED = True
@@ -386,9 +386,9 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                                         bline = line[v]
                                         seg = is_seg
                                         bax, bay, bbx, bby = ax, ay, bx, by
-                # The offers to u: the path found above, then v's second feature (another
-                # source's front), placed by its angle in v's flat fan as above: where two fronts
-                # meet, the one a vertex did not keep still reaches the vertices beyond it that
+                # The offers to u: the path found above, then v's other features (other sources'
+                # fronts, engine/features.py), each placed by its angle in v's flat fan as above: where
+                # fronts meet, the one a vertex did not keep still reaches the vertices beyond it that
                 # need it. Written here, not called: a call per neighbour passing the front's 20
                 # arrays (reference-counted each time) made the front 5-10x slower, and numba
                 # cannot inline a call of more than 30 arguments (bench/README.md, "The edit path").
@@ -423,7 +423,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                     # The offer of a path of length best to feature bsid, laid in the frame of face
                     # (v, u, w) (v at the origin, u = (l, 0); A = (bax, bay), B = (bbx, bby)): the
                     # shortest becomes u's feature (queued); an exact one from another feature that
-                    # loses, or the feature it replaces, becomes u's second feature where u's fan is
+                    # loses, or the feature it replaces, goes to u's slots where u's fan is
                     # flat (there its angle places it again with no second corner).
                     su = state[u]
                     primary = True
@@ -458,7 +458,7 @@ def march(ptr, other, ln, orig, th, wg, peer, cs, wrap, nxt, prv, c2, hmax, hall
                             kept = False
                         if kept:
                             if su >= 2 and _REQUEUE_SECOND:
-                                # settled: its second feature must still reach the neighbours beyond it
+                                # settled: its other features must still reach the neighbours beyond it
                                 state[u] = 3
                                 reopened = True
                                 heapq.heappush(heap, (dist[u], u))
