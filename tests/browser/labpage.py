@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from PIL import Image
+from playwright.sync_api import Error as PlaywrightError
 
 _FIND_PANEL = """
 (path) => Array.from(window.jupyterapp.shell.widgets('main'))
@@ -49,6 +50,11 @@ async ([path, code]) => {{
 
 class KernelError(RuntimeError):
     pass
+
+
+class ReplyLost(RuntimeError):
+    """The page dropped a kernel request's reply: JupyterLab disposed its future (a websocket
+    reconnect under load), and Chromium collected the promise that waited for it."""
 
 
 class LabPage:
@@ -128,7 +134,12 @@ class LabPage:
 
     def run(self, code: str) -> str:
         """Run ``code`` in the notebook's kernel; return its printed output."""
-        r = self.page.evaluate(_EXECUTE, [self.notebook, code])
+        try:
+            r = self.page.evaluate(_EXECUTE, [self.notebook, code])
+        except PlaywrightError as e:
+            if "garbage collected" in str(e):
+                raise ReplyLost(str(e)) from e
+            raise
         if r["err"]:
             raise KernelError(f"{r['err']}\n--- code ---\n{code}")
         return r["out"]
@@ -136,7 +147,14 @@ class LabPage:
     def value(self, expr: str, settle: bool = True) -> Any:
         """Evaluate a Python expression in the kernel (after the editor has drawn) and return it."""
         pre = "editor.wait(60)\n" if settle else ""
-        out = self.run(f"{pre}import json as _j\nprint(_j.dumps({expr}))")
+        code = f"{pre}import json as _j\nprint(_j.dumps({expr}))"
+        try:
+            out = self.run(code)
+        except ReplyLost:
+            # a read changes nothing, so it is asked again (seen once in CI, on ogre after a burst
+            # of 62k-vertex recolours: "Page.evaluate: Resulting promise was garbage collected")
+            self.page.wait_for_timeout(1000)
+            out = self.run(code)
         return json.loads(out.strip().splitlines()[-1])
 
     # ------------------------------------------------------------------ viewport
